@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import json
 import sys
 from pathlib import Path
@@ -32,7 +31,6 @@ def _register_run(sub) -> None:
         description="Simulate SCENARIO (see `uam scenarios`) and write a run folder. "
         "Options override the scenario's values; --config FILE reads a full config "
         "(a run's config.toml reproduces it bitwise).",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("scenario", nargs="?", help="scenario name (default: the config's, or hover)")
     p.add_argument(

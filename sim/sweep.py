@@ -807,7 +807,6 @@ def _write_spec_copy(spec: SweepSpec, out_dir: Path, n_cases: int) -> None:
 
 def register(sub) -> None:
     """Add ``uam sweep`` to the ``uam`` subcommands."""
-    import argparse
 
     p = sub.add_parser(
         "sweep",
@@ -815,19 +814,23 @@ def register(sub) -> None:
         "plots, report.md",
         description="Expand SPEC.toml into cases (see docs/sweeps.md), run the ones not yet "
         "recorded in --out, then write cases.csv, plots/ and report.md.",
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
     )
     p.add_argument("spec", help="sweep spec (TOML), e.g. examples/sweep_example.toml")
     p.add_argument("--out", help="sweep folder (default: runs/sweep-<name>)")
     p.add_argument(
-        "--workers", type=int, default=2, help="local worker processes (0: in this process)"
+        "--workers",
+        type=int,
+        default=2,
+        help="local worker processes (0: in this process; default: 2)",
     )
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
         help="Dask scheduler address (e.g. tcp://10.0.0.1:8786); default: local pool",
     )
-    p.add_argument("--duration", type=float, help="override the runs' duration [s]")
+    p.add_argument(
+        "--duration", type=float, help="override the runs' duration [s] (default: the spec's)"
+    )
     p.add_argument(
         "--retry-failed",
         action="store_true",
