@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.filters import LowPassDifferentiator
+from controllers.observer_differentiator import ObserverDifferentiator
 from uam_pin.errors import ConfigError
 
 
@@ -103,3 +104,46 @@ def test_limits_bound_value_and_rate_and_are_inactive_when_not_reached():
 def test_bad_parameters_raise(kw):
     with pytest.raises(ConfigError):
         LowPassDifferentiator(2, **kw)
+
+
+def _observer_errors(bandwidth: float) -> np.ndarray:
+    filt = ObserverDifferentiator(2, bandwidth_rad_s=bandwidth)
+    ts, out = _run(filt, _sine, t_final=4.0, dt=1e-3)
+    keep = ts > 2.0
+    t = ts[keep][:, None]
+    exact = [np.sin(W * t), W * np.cos(W * t), -(W**2) * np.sin(W * t)]
+    return np.array([np.abs(out[keep, i] - exact[i]).max() for i in range(3)])
+
+
+def test_observer_errors_are_higher_order():
+    """Third-order observer on sinusoids: value and rate errors fall ~ (w/omega)^3, accel
+    ~ (w/omega)^2 (transfer functions of controllers/observer_differentiator.py), and every
+    error is far below the second-order filter's at the same bandwidth."""
+    e25, e100 = _observer_errors(25.0), _observer_errors(100.0)
+    ratio = e25 / e100  # 4x bandwidth: 64x for order 3, 16x for order 2
+    assert ratio[0] > 40 and ratio[1] > 40, ratio
+    assert 10 < ratio[2] < 25, ratio
+    # leading terms at w = 3 rad/s, omega = 25: |s^3/D| ~ (w/omega)^3, |s^4(s+3 omega)/D| / w^2
+    f = 3.0 / 25.0
+    assert e25[0] == pytest.approx(f**3, rel=0.1)
+    assert e25[2] / 9.0 == pytest.approx(3 * f**2, rel=0.1)
+    assert np.all(e25 < _errors(25.0) / 5), (e25, _errors(25.0))
+
+
+def test_observer_tracks_a_quadratic_exactly():
+    """u = c0 + c1 t + c2 t^2 (a polynomial of the observer's model order): after the
+    transient value, rate and accel are exact to rounding."""
+    c = np.array([[0.3, -1.0], [2.0, 0.5], [-0.7, 1.5]])  # rows: c0, c1, c2
+    filt = ObserverDifferentiator(2, bandwidth_rad_s=20.0)
+    ts, out = _run(filt, lambda t: c[0] + c[1] * t + c[2] * t * t, t_final=4.0, dt=1e-3)
+    t = ts[-1]
+    exact = [c[0] + c[1] * t + c[2] * t * t, c[1] + 2 * c[2] * t, 2 * c[2]]
+    for i in range(3):
+        np.testing.assert_allclose(out[-1, i], exact[i], atol=1e-9)
+
+
+@pytest.mark.parametrize("kw", [{"n": 0}, {"n": 2, "bandwidth_rad_s": -1.0},
+                                {"n": 2, "bandwidth_rad_s": float("nan")}])
+def test_observer_rejects_bad_parameters(kw):
+    with pytest.raises(ConfigError, match="ObserverDifferentiator"):
+        ObserverDifferentiator(**kw)
