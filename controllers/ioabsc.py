@@ -50,6 +50,12 @@ full closed loop); the price is the filter lag (~ 2 zeta / omega_n = 40 ms) betw
 the outer loop's command and the inner loop's reference. With
 ``raw_attitude_error=True`` z_eta uses the raw command and only the derivatives are
 filtered (a closer reading of the thesis; V_omega,2 then is not exactly monotone).
+``differentiator="observer"`` replaces the filter by the third-order observer of
+``controllers.observer_differentiator`` (same bandwidth option, no damping or limits):
+its value and rate errors are O((f/omega)^3) instead of O(f/omega), which removes the
+lag floor (on the thesis figure-8 with exact parameters: 1.2e-2 m with the low-pass
+filter, below 1e-4 m with the observer; tests/controllers/test_ioabsc_tracking.py);
+its triple is not an exact derivative chain, so V_omega,2 is then only nearly monotone.
 psi_d and its derivatives come analytically from the reference. The option
 ``attitude_reference=f`` (``f(t) -> (eta_d, eta_d_dot, eta_d_ddot)``) replaces the
 whole attitude reference by an analytic one (inner-loop test of Theorem 4.3.1).
@@ -110,8 +116,9 @@ or (3,) diagonal). Initial estimates (Sec. 4.4): a_hat(0) = 1/(m_hat0_factor m_n
 with m_hat0_factor = 0.7, J_v_hat(0) = J_hat0_factor J_v(J_nominal) with 0.6,
 d_f_hat(0) = d_tau_hat(0) = 0; the filter starts at rest at zero.
 
-State layout xc (18,): [a_hat, d_f_hat (3), J_v_hat (6), d_tau_hat (3),
-filter x1 (phi_d, theta_d), filter x2 (2), projection_count].
+State layout xc (18,) with the low-pass differentiator: [a_hat, d_f_hat (3), J_v_hat (6),
+d_tau_hat (3), filter x1 (phi_d, theta_d), filter x2 (2), projection_count]; with the
+observer differentiator (20,): the filter block is x1, x2, x3 (2 each).
 """
 
 from __future__ import annotations
@@ -124,6 +131,7 @@ import numpy as np
 from controllers.base import Controller
 from controllers.filters import LowPassDifferentiator
 from controllers.gains import resolve_gains
+from controllers.observer_differentiator import ObserverDifferentiator
 from controllers.regressors import J_from_Jv, Jv_from_J, Phi, Psi
 from uam_pin.errors import ConfigError
 from uam_pin.frames import W_dot_of_eta, W_of_eta, euler_zyx_from_R
@@ -152,9 +160,7 @@ _A = 0
 _DF = slice(1, 4)
 _JV = slice(4, 10)
 _DT = slice(10, 13)
-_FILT = slice(13, 17)
-_PC = 17
-_N_XC = 18
+_FILT0 = 13  # the differentiator state starts here; its size depends on the differentiator
 
 
 def force_to_thrust_attitude(F: np.ndarray, psi: float) -> tuple[float, float, float]:
@@ -266,6 +272,7 @@ class IOABSC(Controller):
         "filter_bandwidth",
         "filter_damping",
         "raw_attitude_error",
+        "differentiator",
         "attitude_reference",
         "a_max",
         "d_f_max",
@@ -336,23 +343,54 @@ class IOABSC(Controller):
         self.attitude_reference: Callable | None = options.get("attitude_reference")
         if self.attitude_reference is not None and not callable(self.attitude_reference):
             raise ConfigError("ioabsc: option 'attitude_reference' must be a callable of t")
-        self.filter = LowPassDifferentiator(
-            2,
-            bandwidth_rad_s=positive("filter_bandwidth", 50.0),
-            damping=positive("filter_damping", 1.0),
-            max_value=bound("tilt_max", 0.6),
-            max_rate=bound("tilt_rate_max", 3.0),
-        )
+        self.differentiator = options.get("differentiator", "lowpass")
+        if self.differentiator == "lowpass":
+            self.filter = LowPassDifferentiator(
+                2,
+                bandwidth_rad_s=positive("filter_bandwidth", 50.0),
+                damping=positive("filter_damping", 1.0),
+                max_value=bound("tilt_max", 0.6),
+                max_rate=bound("tilt_rate_max", 3.0),
+            )
+        elif self.differentiator == "observer":
+            for key in ("filter_damping", "tilt_max", "tilt_rate_max"):
+                if options.get(key) is not None:
+                    raise ConfigError(
+                        f"ioabsc: option {key!r} belongs to differentiator='lowpass'; "
+                        "the observer differentiator has no damping or limits"
+                    )
+            self.filter = ObserverDifferentiator(
+                2, bandwidth_rad_s=positive("filter_bandwidth", 50.0)
+            )
+        else:
+            raise ConfigError(
+                f"ioabsc: option 'differentiator' must be 'lowpass' or 'observer', "
+                f"got {self.differentiator!r}"
+            )
+        self._filt = slice(_FILT0, _FILT0 + self.filter.n_states)
+        self._pc = _FILT0 + self.filter.n_states
+        self.n_xc = self._pc + 1
         self.projection_count = 0
         self._cache = None
 
     # ------------------------------------------------------------------ state
     def x0(self) -> np.ndarray:
         """a_hat(0) = 1/(0.7 m), J_v_hat(0) = 0.6 J_v, d_hat = 0, filter at rest (Sec. 4.4)."""
-        xc = np.zeros(_N_XC)
+        xc = np.zeros(self.n_xc)
         xc[_A] = 1.0 / (self.m_hat0_factor * self.m_nominal)
         xc[_JV] = self.J_hat0_factor * Jv_from_J(0.5 * (self.J_nominal + self.J_nominal.T))
-        xc[_FILT] = self.filter.x0()
+        xc[self._filt] = self.filter.x0()
+        return xc
+
+    def x0_for(self, t: float, y: VehicleState, r: Reference) -> np.ndarray:
+        """x0 with the differentiator started at the attitude command of (t, y, r), at rest.
+
+        Without it the differentiator starts at zero and, at a far-away start (Sec. 4.4:
+        3 m), the observer differentiator's initial error reaches the rate and the
+        acceleration outputs with gains 3 w and 3 w^2 (peaking).
+        """
+        xc = self.x0()
+        xc[self._filt] = self.filter.x0(self._outer(xc, y, r).phi_theta_d)
         return xc
 
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
@@ -366,9 +404,9 @@ class IOABSC(Controller):
             "J_v_hat": xc[_JV].copy(),
             "J_hat": J_from_Jv(xc[_JV]),
             "d_tau_hat": xc[_DT].copy(),
-            "phi_theta_d": xc[13:15].copy(),
-            "phi_theta_d_dot": xc[15:17].copy(),
-            "projection_count": np.float64(xc[_PC]),
+            "phi_theta_d": xc[_FILT0 : _FILT0 + 2].copy(),
+            "phi_theta_d_dot": xc[_FILT0 + 2 : _FILT0 + 4].copy(),
+            "projection_count": np.float64(xc[self._pc]),
         }
 
     # ------------------------------------------------------------ outer loop
@@ -409,7 +447,7 @@ class IOABSC(Controller):
             eta_d, eta_d_dot, eta_d_ddot = self.attitude_reference(t)
             return (np.asarray(eta_d, float), np.asarray(eta_d_dot, float),
                     np.asarray(eta_d_ddot, float))
-        val, rate, acc = self.filter.outputs(xc[_FILT], outer.phi_theta_d)
+        val, rate, acc = self.filter.outputs(xc[self._filt], outer.phi_theta_d)
         if self.raw_attitude_error:
             val = outer.phi_theta_d
         eta_d = np.array([val[0], val[1], r.psi])
@@ -471,12 +509,12 @@ class IOABSC(Controller):
                    truth: Truth | None = None) -> np.ndarray:
         """xc_dot: adaptive laws 4.14 and 4.43 (corrected) and the differentiator ODE."""
         outer, inner = self._loops(t, xc, y, r)
-        xc_dot = np.zeros(_N_XC)
+        xc_dot = np.zeros(self.n_xc)
         xc_dot[_A] = outer.a_hat_dot
         xc_dot[_DF] = outer.d_f_hat_dot
         xc_dot[_JV] = inner.J_v_hat_dot
         xc_dot[_DT] = inner.d_tau_hat_dot
-        xc_dot[_FILT] = self.filter.derivative(xc[_FILT], outer.phi_theta_d)
+        xc_dot[self._filt] = self.filter.derivative(xc[self._filt], outer.phi_theta_d)
         return xc_dot
 
     def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
@@ -499,7 +537,7 @@ class IOABSC(Controller):
         xc[_A] = min(max(xc[_A], self.a_min), a_hi)
         xc[_DF] = np.clip(xc[_DF], -df_hi, df_hi)
         xc[_DT] = np.clip(xc[_DT], -dt_hi, dt_hi)
-        xc[_PC] += 1.0
+        xc[self._pc] += 1.0
         self.projection_count += 1
         return xc
 
