@@ -53,6 +53,7 @@ __all__ = [
     "clearance_margins",
     "is_clear",
     "home_configuration",
+    "hanging_pose",
     "compare_with_thesis",
 ]
 
@@ -396,6 +397,75 @@ def home_configuration(
     )
     _CACHE[key] = out
     return out
+
+
+_HANGING: dict = {}
+
+
+def hanging_pose(uam, preferred=None, clearance: float = 0.01) -> np.ndarray:
+    """The clear pose nearest ``preferred`` whose centre of mass is under the body origin.
+
+    Minimises the HORIZONTAL first moment ``||P m_total c(alpha)||^2`` (P drops the
+    FRD z component), which is the arm's static gravity torque on the vehicle
+    divided by g, plus ``1e-3 ||alpha - preferred||^2`` [rad^2] so that among the
+    poses with no static torque the one nearest ``preferred`` wins (deterministic,
+    SLSQP from ``preferred``), within the joint limits and subject to the
+    mount-plane and airframe constraints of :func:`home_configuration`. For the
+    thesis arm it is alpha = 0, the "arm hanging straight down" of Sec. 4.4.
+
+    Args:
+        uam: a ``uam_pin.UAM`` with an arm.
+        preferred: (n_arm,) pose [rad]; default the zero pose kept 0.1 rad inside
+            the limits (``sim.arm_reference.safe_fixed_pose``).
+        clearance: as in :func:`home_configuration` [m].
+
+    Returns:
+        (n_arm,) pose [rad]. A first moment of bodies rigid with the vehicle (an
+        arm mounted off the body axis) cannot be removed and stays.
+
+    Raises:
+        ConfigError: a bare vehicle, or the optimizer ends outside the constraints.
+    """
+    from sim.arm_reference import safe_fixed_pose
+
+    if uam.n_arm == 0:
+        raise ConfigError("hanging pose: the UAM has no arm (arm = none)")
+    lo, hi = _search_bounds(uam)
+    a0 = (
+        safe_fixed_pose(uam.arm_lower, uam.arm_upper)
+        if preferred is None
+        else np.asarray(preferred, float).reshape(-1)
+    )
+    a0 = np.clip(a0, lo, hi)
+    key = (hash(uam.urdf), float(uam.payload_mass), tuple(np.round(a0, 12)), clearance)
+    if key in _HANGING:
+        return _HANGING[key].copy()
+    ko, mask = airframe_keepout(uam), _moving_mask(uam)
+
+    def objective(a):
+        f = first_moment(uam, a)[:2]
+        d = a - a0
+        return float(f @ f) * 1e4 + 1e-3 * float(d @ d)
+
+    def margins(a):
+        return clearance_margins(uam, a, 0.0, clearance, ko, mask)
+
+    res = minimize(
+        objective,
+        a0,
+        method="SLSQP",
+        bounds=list(zip(lo, hi, strict=True)),
+        constraints=[{"type": "ineq", "fun": margins}],
+        options={"maxiter": 200, "ftol": 1e-12},
+    )
+    alpha = np.clip(res.x, lo, hi)
+    if not np.all(margins(alpha) >= -1e-6):
+        raise ConfigError(
+            f"hanging pose: SLSQP ended at a pose that is not clear of the airframe "
+            f"({res.message}); check the mount placement of arm {uam.arm_name!r}"
+        )
+    _HANGING[key] = alpha
+    return alpha.copy()
 
 
 def compare_with_thesis(uam, alpha_thesis=(-math.pi / 4, 3 * math.pi / 4)) -> dict:
