@@ -109,11 +109,14 @@ TABLE_5_1: dict[str, float] = {
 #: thrust ceiling, observer/known-disturbance boxes) that act only while an actuator
 #: saturates, e.g. when the so101 arm and the 0.2 N m yaw disturbance use up the
 #: 0.28 N m yaw authority; measured errors with them: docs/errata/ch5.md
-#: "Full-simulator gains".
+#: "Full-simulator gains". akbsc's truth_lowpass_s = 0.02 s low-passes the known
+#: d_f, d_tau: with the heavy so101 arm the one-sample-old cancellation of the arm's
+#: reaction is a loop with gain above one (controllers/akbsc.py; figure8-moving-arm
+#: so101 30 s: 4.9 m -> see the module docstring).
 FULL_SIMULATOR_GAINS: dict[str, dict[str, float]] = {
     "absc": {"lambda": 0.1},
     "absc-modified": {"lambda": 0.1},
-    "akbsc": {"gamma4": 50.0},
+    "akbsc": {"gamma4": 50.0, "truth_lowpass_s": 0.02},
 }
 
 

@@ -147,3 +147,48 @@ def test_ch5_designs_fly_figure8_moving_arm_with_so101(controller, tmp_path):
     tilt = np.degrees(np.arccos(np.clip(np.cos(arrays["eta"][:, 0]) * np.cos(arrays["eta"][:, 1]),
                                         -1, 1)))
     assert tilt.max() < 60.0
+
+
+def test_akbsc_truth_lowpass_is_a_first_order_filter_and_off_by_default():
+    truth = Truth(m=M, J=J_NOM, d_f=np.array([0.1, -7.0, 0.2]), d_tau=np.array([0.3, -9.0, 0.1]))
+    y = _spinning_state(0.0)
+    exact = AKBSC(M, J_NOM)
+    assert exact.truth_lowpass_s == 0.0 and exact.x0().shape == (2,)  # thesis-exact path
+    assert "truth_lowpass_s" in FULL_SIMULATOR_GAINS["akbsc"]
+    T = 0.02
+    c = AKBSC(M, J_NOM, gains={"truth_lowpass_s": T})
+    xc = c.x0()
+    assert xc.shape == (8,)
+    dt = 1e-4
+    for k in range(round(T / dt)):  # one time constant
+        xc = xc + dt * c.derivative(k * dt, xc, y, _hover_ref(k * dt), truth)
+    known = np.concatenate([np.clip(truth.d_f, -c.d_f_max, c.d_f_max),
+                            np.clip(truth.d_tau, -c.d_tau_max, c.d_tau_max)])
+    np.testing.assert_allclose(xc[2:8], (1.0 - np.exp(-1.0)) * known, rtol=2e-3)
+    _, _, d_f_c, d_tau_c = c.model(0.0, xc, y, _hover_ref(0.0), truth)  # the law sees x
+    np.testing.assert_allclose(np.concatenate([d_f_c, d_tau_c]), xc[2:8])
+    with pytest.raises(Exception, match="truth_lowpass_s"):
+        AKBSC(M, J_NOM, gains={"truth_lowpass_s": -1.0})
+
+
+def test_akbsc_truth_lowpass_breaks_the_so101_cancellation_loop():
+    """Hover with the moving so101 arm, 1.5 s: without the low-pass the one-sample-old
+    cancellation of the arm's reaction chatters (measured 5.9 N m of roll/pitch torque
+    asked for, the rotors have 2.8 N m); with it the command stays at 0.23 N m."""
+    from sim.build import build
+    from sim.run import resolve_config
+
+    peaks = {}
+    for T in (0.0, 0.02):
+        cfg = resolve_config(
+            "hover",
+            {"arm": "so101", "controller": "akbsc", "duration": 1.5},
+            None,
+            {"arm_reference": "moving", "gains": {"gamma4": 50.0, "truth_lowpass_s": T}},
+        )
+        setup = build(cfg)
+        res = setup.simulator.run(setup.q0, setup.v0, cfg["duration"])
+        assert res.status == "completed"
+        peaks[T] = float(np.abs(res.arrays["tau_cmd_frd"][:, :2]).max())
+    assert peaks[0.0] > 4.0, peaks
+    assert peaks[0.02] < 1.0, peaks
