@@ -75,9 +75,10 @@ def test_differentiator_option_is_checked(bad):
 def test_full_cascade_with_observer_from_the_thesis_start(capsys):
     """Sec. 4.4 start (3 m and 2.36 rad of yaw off, a_hat(0) = 1/(0.7 m), J_v_hat(0) = 0.6 J_v,
     unknown d_f, d_tau), Table 4.3 gains, observer differentiator: yaw error below 1e-3 rad
-    from t = 4.55 s (5.98e-4 rad on [15, 30] s, the J_v_hat error); position error 1.9e-2 m on [10, 20] s
-    and 8.1e-3 m on [20, 30] s, decaying with the outer-loop adaptation (it stays below
-    1e-3 m from t = ~1.3e3 s in the 2500-s run of docs/tracking.md)."""
+    from t = 4.55 s (5.98e-4 rad on [15, 30] s, the J_v_hat error); position error
+    1.9e-2 m on [10, 20] s and 8.1e-3 m on [20, 30] s, decaying with the outer-loop
+    adaptation (it stays below 1e-3 m from t = 989.6 s in the 2500-s run of
+    docs/tracking.md)."""
     ref = Figure8()
     ctl = IOABSC(M_TRUE, J_TRUE, thesis_exact=True, differentiator="observer")
     y0 = VehicleState(p=P0, v=np.zeros(3), R=np.eye(3), omega=np.zeros(3))
