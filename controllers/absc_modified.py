@@ -61,6 +61,20 @@ through the k_bar R z_omega term of eq. 5.63; 2 is the best of these and keeps
 omega_d_dot (proportional to k_omega z_omega) moderate. Override with
 ``gains={"k_omega": ...}``.
 
+Saturated yaw error (gain ``z_psi_max`` = c [rad], default 0 = off, the thesis law; set
+to 0.5 in ``FULL_SIMULATOR_GAINS``). With ``s = c tanh(z_psi/c)`` and ``D = ds/dz`` the yaw
+backstepping is redone on ``c^2 log cosh(z_psi/c)`` (gradient s) instead of z_psi^2/2::
+
+    z_psi2 = k_psi1 s + m omega - psi_d_dot,
+    m omega_d_dot = -(1 - k_psi1^2 D) s - (k_psi1 D + k_psi2) z_psi2 - m_dot omega + psi_d_ddot,
+
+which leaves eq. 5.78 as it is with ``k_psi1 s^2`` in place of ``k_psi1 z_psi1^2`` (D = 1,
+s = z_psi for small errors: eq. 5.75 exactly; tested in
+tests/controllers/test_absc_modified.py::test_saturated_yaw_error_identity). It bounds
+the commanded yaw rate by ~k_psi1 c: from the Sec. 4.4 start (2.36 rad of yaw) the
+unsaturated law asks for tens of N m of yaw torque against 0.28 N m, winds omega_d3 up to
+its box and loses the yaw for good on the full simulator.
+
 Initial states (Sec. 4.4 / 5.5): a_hat(0) = 1/(0.7 m_nominal), J_v_hat(0) = 0.6 J_v,
 d_f_hat(0) = d_tau_hat(0) = 0, u(0) = g / a_hat(0) (hover thrust of the estimated
 mass), omega_d(0) = 0.
@@ -94,6 +108,7 @@ state (never the arm) and never the truth (``needs_truth = False``).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
@@ -186,6 +201,16 @@ class ABSCModified(AdaptiveBackstepping):
         inertia_factor_max: float = 4.0,
         omega_d_max: float = 10.0,
     ):
+        gains = dict(gains or {})
+        z_psi_max = gains.pop("z_psi_max", 0.0)
+        if isinstance(z_psi_max, bool) or not (
+            isinstance(z_psi_max, (int, float)) and np.isfinite(z_psi_max) and z_psi_max >= 0
+        ):
+            raise ConfigError(
+                f"{self.name}: gain 'z_psi_max' must be a number >= 0 [rad] (0: off), "
+                f"got {z_psi_max!r}"
+            )
+        self.z_psi_max = float(z_psi_max)
         self.gains = resolve_gains(DEFAULT_GAINS, gains, self.name)
         self._init_adaptive(
             m_nominal, J_nominal, mass_factor0=mass_factor0, inertia_factor0=inertia_factor0,
@@ -226,11 +251,13 @@ class ABSCModified(AdaptiveBackstepping):
         s_bar = bc.nominal_rates(pt, R, omega, a_hat, u, d_au, d_f_dot, r, k1, k2, k3, k_df)
         eta = y.eta
         m = bc.yaw_row(eta)
-        z_psi1 = bc.wrap_angle(eta[2] - r.psi)
+        z_psi = bc.wrap_angle(eta[2] - r.psi)
+        z_psi1 = self._yaw_error(z_psi)  # s_psi; = z_psi when z_psi_max is off
         z_psi2 = g["k_psi1"] * z_psi1 + float(m @ omega) - r.psi_dot
         omega_d_dot = bc.omega_d_dot_modified(
             pt, R, omega, eta, a_hat, u, s_bar, z_omega, z_psi1, z_psi2,
             g["k_omega"], k_df, self.k_bar, g["k_psi1"], g["k_psi2"], r.psi_ddot,
+            self._yaw_slope(z_psi),
         )  # eqs. 5.66-5.68, 5.75
         z4 = omega - omega_d
         Y = Phi(omega) + Psi(omega_d_dot)
@@ -257,6 +284,24 @@ class ABSCModified(AdaptiveBackstepping):
         out = _Terms(pt, z_omega, z_psi1, z_psi2, m, omega_d, omega_d_dot, z4, tau, xc_dot)
         self._cache_key, self._cache_val = key, out
         return out
+
+    def _yaw_error(self, z: float) -> float:
+        """s_psi = c tanh(z / c) with c = z_psi_max (z itself when off)."""
+        c = self.z_psi_max
+        return z if c == 0.0 else c * math.tanh(z / c)
+
+    def _yaw_slope(self, z: float) -> float:
+        """ds_psi/dz = 1 - tanh(z / c)^2 (1 when off)."""
+        c = self.z_psi_max
+        return 1.0 if c == 0.0 else 1.0 - math.tanh(z / c) ** 2
+
+    def _yaw_energy(self, z: float) -> float:
+        """The yaw term of V_4b: z^2 / 2, or c^2 log cosh(z / c) (gradient s_psi) when on."""
+        c = self.z_psi_max
+        if c == 0.0:
+            return 0.5 * z * z
+        x = abs(z) / c  # log cosh x = x + log1p(exp(-2x)) - log 2, stable for large x
+        return c * c * (x + math.log1p(math.exp(-2.0 * x)) - math.log(2.0))
 
     def derivative(self, t, xc, y, r, truth=None) -> np.ndarray:
         return self.terms(t, xc, y, r).xc_dot.copy()
@@ -288,7 +333,8 @@ class ABSCModified(AdaptiveBackstepping):
         d_tau_tilde = truth.d_tau - xc[11:14]
         V_3b = 0.5 * (pt.z1 @ pt.z1 + pt.z2 @ pt.z2 + pt.z3 @ pt.z3)
         V_3b += a_tilde**2 / (2.0 * g["lambda"]) + d_f_tilde @ d_f_tilde / (2.0 * g["k_df"])
-        V_4b = V_3b + 0.5 * (tm.z_omega @ tm.z_omega + tm.z_psi1**2 + tm.z_psi2**2)
+        V_4b = V_3b + 0.5 * (tm.z_omega @ tm.z_omega + tm.z_psi2**2)
+        V_4b += self._yaw_energy(bc.wrap_angle(y.eta[2] - r.psi))
         V_4c = 0.5 * tm.z4 @ (truth.J @ tm.z4)
         V_4c += 0.5 * J_v_tilde @ (J_v_tilde / g["Gamma"])
         V_4c += d_tau_tilde @ d_tau_tilde / (2.0 * g["k_dtau"])

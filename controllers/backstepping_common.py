@@ -112,10 +112,14 @@ TABLE_5_1: dict[str, float] = {
 #: "Full-simulator gains". akbsc's truth_lowpass_s = 0.02 s low-passes the known
 #: d_f, d_tau: with the heavy so101 arm the one-sample-old cancellation of the arm's
 #: reaction is a loop with gain above one (controllers/akbsc.py; figure8-moving-arm
-#: so101 30 s: 4.9 m -> see the module docstring).
+#: so101 30 s: 4.9 m -> see the module docstring). absc-modified's z_psi_max = 0.5 rad
+#: saturates its yaw error (controllers/absc_modified.py): from the 2.36 rad start the
+#: unsaturated second-order yaw law winds omega_d3 up to its 10 rad/s box and never
+#: recovers the yaw (thesis arm, figure8-moving-arm: max yaw error after 15 s 2.46 rad
+#: without, 0.18 rad with it).
 FULL_SIMULATOR_GAINS: dict[str, dict[str, float]] = {
     "absc": {"lambda": 0.1},
-    "absc-modified": {"lambda": 0.1},
+    "absc-modified": {"lambda": 0.1, "z_psi_max": 0.5},
     "akbsc": {"gamma4": 50.0, "truth_lowpass_s": 0.02},
 }
 
@@ -325,6 +329,7 @@ def omega_d_dot_modified(
     k_psi1: float,
     k_psi2: float,
     psi_d_ddot: float,
+    D_psi: float = 1.0,
 ) -> np.ndarray:
     """omega_d_dot of the modified design, eqs. 5.66-5.68 and 5.75 (corrected).
 
@@ -339,7 +344,10 @@ def omega_d_dot_modified(
         m omega_d_dot = -(1 - k_psi1^2) z_psi1 - (k_psi1 + k_psi2) z_psi2 - m_dot omega + psi_d_ddot
 
     Here ``s_bar`` must have been computed with the modified disturbance law
-    (eq. 5.63) as d_f_hat_dot.
+    (eq. 5.63) as d_f_hat_dot. With a saturated yaw error (``ABSCModified``'s
+    ``z_psi_max``) pass ``z_psi1 = s = c tanh(z/c)`` and ``D_psi = ds/dz``; the yaw row is
+    then ``-(1 - k_psi1^2 D) s - (k_psi1 D + k_psi2) z_psi2 - m_dot omega + psi_d_ddot``,
+    which is eq. 5.75 for D = 1.
     """
     au = a_hat * u
     RTs = R.T @ pt.s
@@ -356,8 +364,8 @@ def omega_d_dot_modified(
     m = yaw_row(eta)
     m_dot = yaw_row_dot(eta, omega)
     rhs_psi = (
-        -(1.0 - k_psi1 * k_psi1) * z_psi1
-        - (k_psi1 + k_psi2) * z_psi2
+        -(1.0 - k_psi1 * k_psi1 * D_psi) * z_psi1
+        - (k_psi1 * D_psi + k_psi2) * z_psi2
         - float(m_dot @ omega)
         + psi_d_ddot
     )

@@ -21,6 +21,7 @@ from controllers.absc_modified import ABSCModified
 from controllers.regressors import Jv_from_J
 from sim.nominal_plant import simulate_nominal
 from sim.references import Figure8
+from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
 from uam_pin.types import Truth, VehicleState
 
@@ -120,6 +121,36 @@ def test_v4b_derivative_matches_eq_5_78_at_random_states(seed):
     # Theorem 5.4.1's case omega_dot = omega_d_dot: the pure dissipation
     lt0 = c.lyapunov_terms(t, xc, y, ref(t), TRUTH, omega_dot=c.terms(t, xc, y, ref(t)).omega_d_dot)
     assert lt0["V_4b_dot"] == pytest.approx(-lt0["diss_4b"], rel=1e-12)
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_saturated_yaw_error_identity(seed):
+    """With z_psi_max = c the yaw term of V_4b is c^2 log cosh(z_psi/c) and eq. 5.78 holds
+    with k_psi1 s^2 (module docstring), at random states where the saturation acts."""
+    rng = np.random.default_rng(200 + seed)
+    y, ref = _rand_state(rng), _ref_at(rng)
+    t = float(rng.uniform(0, 10))
+    z_psi = float(np.angle(np.exp(1j * (y.eta[2] - ref(t).psi))))
+    c = ABSCModified(M, J_NOM, gains={"z_psi_max": 0.5 * abs(z_psi)})  # |z_psi| / c = 2
+    xc = _rand_xc(c, rng)
+    assert c._yaw_slope(z_psi) < 0.1  # the saturation is active here
+
+    def V4b(tt, xx, yy, rr):
+        return c.lyapunov_terms(tt, xx, yy, rr, TRUTH)["V_4b"]
+
+    dV, omega_dot = _directional_dV(V4b, c, t, xc, y, ref, TRUTH)
+    lt = c.lyapunov_terms(t, xc, y, ref(t), TRUTH, omega_dot=omega_dot)
+    assert dV == pytest.approx(lt["V_4b_dot"], rel=1e-5, abs=1e-7)
+    # the unsaturated law at the same state breaks it (it is a different omega_d_dot)
+    plain = ABSCModified(M, J_NOM)
+    assert not np.allclose(plain.terms(t, xc, y, ref(t)).omega_d_dot,
+                           c.terms(t, xc, y, ref(t)).omega_d_dot, rtol=1e-3)
+
+
+@pytest.mark.parametrize("bad", [-0.1, float("nan"), "big", True])
+def test_bad_z_psi_max_is_refused(bad):
+    with pytest.raises(ConfigError, match="z_psi_max"):
+        ABSCModified(M, J_NOM, gains={"z_psi_max": bad})
 
 
 def test_printed_k_bar_breaks_the_identity():
