@@ -155,9 +155,12 @@ class LowPassDifferentiator:
         return xf[self.n :].copy()
 
     def _check(self, arr, name: str) -> np.ndarray:
-        arr = np.asarray(arr, dtype=float).reshape(-1)
-        if arr.shape != (self.n,) or not np.all(np.isfinite(arr)):
-            raise InputError(
-                f"LowPassDifferentiator.{name}: expected finite ({self.n},), got {arr}"
-            )
-        return arr
+        return channel_vector(arr, self.n, f"LowPassDifferentiator.{name}")
+
+
+def channel_vector(arr, n: int, where: str) -> np.ndarray:
+    """``arr`` as a finite (n,) float vector, or InputError naming ``where``."""
+    arr = np.asarray(arr, dtype=float).reshape(-1)
+    if arr.shape != (n,) or not np.all(np.isfinite(arr)):
+        raise InputError(f"{where}: expected finite ({n},), got {arr}")
+    return arr

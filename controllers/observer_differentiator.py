@@ -42,7 +42,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from uam_pin.errors import ConfigError, InputError
+from controllers.filters import channel_vector
+from uam_pin.errors import ConfigError
 
 __all__ = ["ObserverDifferentiator"]
 
@@ -108,9 +109,4 @@ class ObserverDifferentiator:
         return xf[self.n : 2 * self.n].copy()
 
     def _check(self, arr, name: str) -> np.ndarray:
-        arr = np.asarray(arr, dtype=float).reshape(-1)
-        if arr.shape != (self.n,) or not np.all(np.isfinite(arr)):
-            raise InputError(
-                f"ObserverDifferentiator.{name}: expected finite ({self.n},), got {arr}"
-            )
-        return arr
+        return channel_vector(arr, self.n, f"ObserverDifferentiator.{name}")
