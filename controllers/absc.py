@@ -77,6 +77,7 @@ from controllers.adaptive_backstepping import AdaptiveBackstepping
 from controllers.filters import LowPassDifferentiator
 from controllers.gains import resolve_gains
 from controllers.regressors import Jv_from_J, Phi, Psi
+from uam_pin.rotations import wrap_angle
 from uam_pin.types import Reference, Truth, VehicleState
 
 __all__ = ["ABSC", "DEFAULT_GAINS"]
@@ -195,7 +196,7 @@ class ABSC(AdaptiveBackstepping):
         wd1, wd2 = bc.omega_d_position(R, a_hat, u, pt.s)  # eqs. 5.18, 5.19
         eta = y.eta
         m = bc.yaw_row(eta)
-        z_psi = bc.wrap_angle(eta[2] - r.psi)
+        z_psi = wrap_angle(eta[2] - r.psi)
         wd3 = bc.omega_d_yaw(m, -g["k_psi1"] * z_psi + r.psi_dot, wd2)  # eq. 5.38
         omega_d = np.array([wd1, wd2, wd3])
         omega_d_dot = xf[3:6]  # filtered numerical derivative (Remark 3)

@@ -118,6 +118,7 @@ from controllers.adaptive_backstepping import AdaptiveBackstepping
 from controllers.gains import resolve_gains
 from controllers.regressors import Jv_from_J, Phi, Psi
 from uam_pin.errors import ConfigError
+from uam_pin.rotations import wrap_angle
 from uam_pin.types import Reference, Truth, VehicleState
 
 __all__ = ["ABSCModified", "DEFAULT_GAINS"]
@@ -251,7 +252,7 @@ class ABSCModified(AdaptiveBackstepping):
         s_bar = bc.nominal_rates(pt, R, omega, a_hat, u, d_au, d_f_dot, r, k1, k2, k3, k_df)
         eta = y.eta
         m = bc.yaw_row(eta)
-        z_psi = bc.wrap_angle(eta[2] - r.psi)
+        z_psi = wrap_angle(eta[2] - r.psi)
         z_psi1 = self._yaw_error(z_psi)  # s_psi; = z_psi when z_psi_max is off
         z_psi2 = g["k_psi1"] * z_psi1 + float(m @ omega) - r.psi_dot
         omega_d_dot = bc.omega_d_dot_modified(
@@ -334,7 +335,7 @@ class ABSCModified(AdaptiveBackstepping):
         V_3b = 0.5 * (pt.z1 @ pt.z1 + pt.z2 @ pt.z2 + pt.z3 @ pt.z3)
         V_3b += a_tilde**2 / (2.0 * g["lambda"]) + d_f_tilde @ d_f_tilde / (2.0 * g["k_df"])
         V_4b = V_3b + 0.5 * (tm.z_omega @ tm.z_omega + tm.z_psi2**2)
-        V_4b += self._yaw_energy(bc.wrap_angle(y.eta[2] - r.psi))
+        V_4b += self._yaw_energy(wrap_angle(y.eta[2] - r.psi))
         V_4c = 0.5 * tm.z4 @ (truth.J @ tm.z4)
         V_4c += 0.5 * J_v_tilde @ (J_v_tilde / g["Gamma"])
         V_4c += d_tau_tilde @ d_tau_tilde / (2.0 * g["k_dtau"])

@@ -41,6 +41,7 @@ from typing import NamedTuple
 
 import numpy as np
 
+from uam_pin.rotations import skew, wrap_angle
 from uam_pin.types import Reference
 
 __all__ = [
@@ -50,7 +51,6 @@ __all__ = [
     "TABLE_5_1",
     "FULL_SIMULATOR_GAINS",
     "PositionTerms",
-    "wrap_angle",
     "position_terms",
     "nominal_rates",
     "backstepping_constants",
@@ -122,16 +122,6 @@ FULL_SIMULATOR_GAINS: dict[str, dict[str, float]] = {
     "absc-modified": {"lambda": 0.1, "z_psi_max": 0.5},
     "akbsc": {"gamma4": 50.0, "truth_lowpass_s": 0.02},
 }
-
-
-def wrap_angle(x: float) -> float:
-    """Wrap an angle to [-pi, pi] [rad] (NaN stays NaN)."""
-    return math.remainder(float(x), 2.0 * math.pi)
-
-
-def skew(x: np.ndarray) -> np.ndarray:
-    """S(x) with ``S(x) y = x x y`` (same as uam_pin.frames.skew; local for speed)."""
-    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
 
 
 class PositionTerms(NamedTuple):

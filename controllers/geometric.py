@@ -83,6 +83,7 @@ from controllers.base import Controller
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
+from uam_pin.rotations import cross, dot3, vee
 from uam_pin.types import Command, Reference, Truth, VehicleState
 
 __all__ = ["GeometricController", "GeometricTerms", "attitude_error", "GRAVITY"]
@@ -93,19 +94,6 @@ GRAVITY = 9.81
 _E3 = np.array([0.0, 0.0, 1.0])
 #: Norms below this are floored so the law stays finite at its singularities [-].
 _EPS = 1e-9
-
-
-@njit(cache=True)
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for (3,) vectors (np.cross is ~10x slower on single vectors)."""
-    return np.array(
-        [a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]]
-    )
-
-
-@njit(cache=True)
-def _dot(a: np.ndarray, b: np.ndarray) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 @njit(cache=True)
@@ -131,19 +119,13 @@ def _mat_t_mat(A: np.ndarray, B: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
-def _vee(S: np.ndarray) -> np.ndarray:
-    """vee of the skew-symmetric part of S: hat(vee(S)) = (S - S^T) / 2."""
-    return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
-
-
-@njit(cache=True)
 def _unit_derivatives(n, n_dot, n_ddot):
     """u = n/|n| and its first two time derivatives, given those of n."""
-    norm = max(math.sqrt(_dot(n, n)), _EPS)
+    norm = max(math.sqrt(dot3(n, n)), _EPS)
     u = n / norm
-    u_dot = (n_dot - u * _dot(u, n_dot)) / norm
+    u_dot = (n_dot - u * dot3(u, n_dot)) / norm
     u_ddot = (
-        n_ddot - 2.0 * u_dot * _dot(u, n_dot) - u * (_dot(u_dot, n_dot) + _dot(u, n_ddot))
+        n_ddot - 2.0 * u_dot * dot3(u, n_dot) - u * (dot3(u_dot, n_dot) + dot3(u, n_ddot))
     ) / norm
     return u, u_dot, u_ddot
 
@@ -152,7 +134,7 @@ def _unit_derivatives(n, n_dot, n_ddot):
 def _attitude_error(R: np.ndarray, R_d: np.ndarray):
     E = _mat_t_mat(R_d, R)
     psi = 0.5 * (3.0 - (E[0, 0] + E[1, 1] + E[2, 2]))
-    return psi, _vee(E)  # _vee already halves (E - E^T)
+    return psi, vee(E)  # _vee already halves (E - E^T)
 
 
 def attitude_error(R: np.ndarray, R_d: np.ndarray) -> tuple[float, np.ndarray]:
@@ -313,15 +295,15 @@ def _geometric_law(
 
     A = -k_x * s - k_v * e_v - m * g * e3 + m * a_d
     Re3 = R[:, 2].copy()
-    f = -_dot(A, Re3)
+    f = -dot3(A, Re3)
 
     # vehicle acceleration and jerk needed by A_dot, A_ddot
-    Re3_dot = _matvec(R, _cross(Om, e3))
+    Re3_dot = _matvec(R, cross(Om, e3))
     if model_derivatives:
         acc = g * e3 - (f / m) * Re3
         e_a = acc - a_d
         A_dot = -k_x * ds * e_v - k_v * e_a + m * j_d
-        f_dot = -_dot(A_dot, Re3) - _dot(A, Re3_dot)
+        f_dot = -dot3(A_dot, Re3) - dot3(A, Re3_dot)
         jerk = -(f_dot / m) * Re3 - (f / m) * Re3_dot
         e_j = jerk - j_d
     else:  # the common approximation: the vehicle follows the commanded acceleration
@@ -342,28 +324,28 @@ def _geometric_law(
         u, u_dot, u_ddot = c2, -psi_d_dot * c1, -psi_d_ddot * c1 - psi_d_dot**2 * c2
         sign = -1.0
     # C = b3 x u (projection) or u x b3 (euler), normalised to b2 or b1 respectively
-    C = sign * _cross(b3, u)
-    C_dot = sign * (_cross(b3_dot, u) + _cross(b3, u_dot))
-    C_ddot = sign * (_cross(b3_ddot, u) + 2.0 * _cross(b3_dot, u_dot) + _cross(b3, u_ddot))
+    C = sign * cross(b3, u)
+    C_dot = sign * (cross(b3_dot, u) + cross(b3, u_dot))
+    C_ddot = sign * (cross(b3_ddot, u) + 2.0 * cross(b3_dot, u_dot) + cross(b3, u_ddot))
     bA, bA_dot, bA_ddot = _unit_derivatives(C, C_dot, C_ddot)
     if projection:  # bA = b2; b1 = b2 x b3
         b2, b2_dot, b2_ddot = bA, bA_dot, bA_ddot
-        b1 = _cross(b2, b3)
-        b1_dot = _cross(b2_dot, b3) + _cross(b2, b3_dot)
-        b1_ddot = _cross(b2_ddot, b3) + 2.0 * _cross(b2_dot, b3_dot) + _cross(b2, b3_ddot)
+        b1 = cross(b2, b3)
+        b1_dot = cross(b2_dot, b3) + cross(b2, b3_dot)
+        b1_ddot = cross(b2_ddot, b3) + 2.0 * cross(b2_dot, b3_dot) + cross(b2, b3_ddot)
     else:  # bA = b1; b2 = b3 x b1
         b1, b1_dot, b1_ddot = bA, bA_dot, bA_ddot
-        b2 = _cross(b3, b1)
-        b2_dot = _cross(b3_dot, b1) + _cross(b3, b1_dot)
-        b2_ddot = _cross(b3_ddot, b1) + 2.0 * _cross(b3_dot, b1_dot) + _cross(b3, b1_ddot)
+        b2 = cross(b3, b1)
+        b2_dot = cross(b3_dot, b1) + cross(b3, b1_dot)
+        b2_ddot = cross(b3_ddot, b1) + 2.0 * cross(b3_dot, b1_dot) + cross(b3, b1_ddot)
     R_d, R_d_dot, R_d_ddot = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
     for i in range(3):
         R_d[i, 0], R_d[i, 1], R_d[i, 2] = b1[i], b2[i], b3[i]
         R_d_dot[i, 0], R_d_dot[i, 1], R_d_dot[i, 2] = b1_dot[i], b2_dot[i], b3_dot[i]
         R_d_ddot[i, 0], R_d_ddot[i, 1], R_d_ddot[i, 2] = b1_ddot[i], b2_ddot[i], b3_ddot[i]
-    Omega_d = _vee(_mat_t_mat(R_d, R_d_dot))
+    Omega_d = vee(_mat_t_mat(R_d, R_d_dot))
     # d/dt hat(Omega_d) = R_d_dot^T R_d_dot + R_d^T R_d_ddot; the first is symmetric
-    Omega_dot_d = _vee(_mat_t_mat(R_d, R_d_ddot))
+    Omega_dot_d = vee(_mat_t_mat(R_d, R_d_ddot))
 
     # attitude errors and torque
     Psi, e_R = _attitude_error(R, R_d)
@@ -373,8 +355,8 @@ def _geometric_law(
     M = (
         -k_R * e_R
         - k_W * e_Om
-        + _cross(Om, _matvec(J, Om))
-        - _matvec(J, _cross(Om, Om_d_body) - _matvec(RtRd, Omega_dot_d))
+        + cross(Om, _matvec(J, Om))
+        - _matvec(J, cross(Om, Om_d_body) - _matvec(RtRd, Omega_dot_d))
     )
     return f, M, e_x, e_v, R_d, R_d_dot, Omega_d, Omega_dot_d, e_R, e_Om, Psi, A, A_dot, A_ddot
 

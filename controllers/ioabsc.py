@@ -134,7 +134,8 @@ from controllers.gains import resolve_gains
 from controllers.observer_differentiator import ObserverDifferentiator
 from controllers.regressors import J_from_Jv, Jv_from_J, Phi, Psi
 from uam_pin.errors import ConfigError
-from uam_pin.frames import W_dot_of_eta, W_of_eta, euler_zyx_from_R
+from uam_pin.frames import W_dot_of_eta, W_of_eta
+from uam_pin.rotations import euler_zyx_from_R, wrap_angle
 from uam_pin.types import Command, Reference, Truth, VehicleState
 
 __all__ = ["IOABSC", "DEFAULT_GAINS", "force_to_thrust_attitude", "GRAVITY"]
@@ -215,10 +216,6 @@ def _box_project(x: np.ndarray, x_dot: np.ndarray, bound: float) -> np.ndarray:
 def _yaw_of(R: np.ndarray) -> float:
     """ZYX yaw psi [rad] of R_b^n (eq. 2.2)."""
     return float(np.arctan2(R[1, 0], R[0, 0]))
-
-
-def _wrap(angle: float) -> float:
-    return float((angle + np.pi) % (2.0 * np.pi) - np.pi)
 
 
 @dataclass(frozen=True)
@@ -458,7 +455,7 @@ class IOABSC(Controller):
     def _errors(self, y: VehicleState, eta_d: np.ndarray, eta_d_dot: np.ndarray):
         eta = euler_zyx_from_R(y.R)
         z_eta = eta - eta_d  # eq. 4.31
-        z_eta[2] = _wrap(z_eta[2])
+        z_eta[2] = wrap_angle(z_eta[2])
         s_eta, ds_eta = _sat(z_eta, self.z_eta_max)  # s_eta = z_eta without saturation
         W = W_of_eta(eta)
         sigma = eta_d_dot - self.k_eta * s_eta

@@ -4,11 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from uam_pin.rotations import wrap_angles
+
 __all__ = ["tracking_metrics"]
-
-
-def _wrap(angle: np.ndarray) -> np.ndarray:
-    return (angle + np.pi) % (2.0 * np.pi) - np.pi
 
 
 def tracking_metrics(arrays: dict, settle_time: float, wall_time_s: float) -> dict:
@@ -27,7 +25,7 @@ def tracking_metrics(arrays: dict, settle_time: float, wall_time_s: float) -> di
     if t.shape[0] == 0:
         return {"samples": 0}
     e = np.linalg.norm(arrays["p_ned"] - arrays["p_ref_ned"], axis=1)
-    e_yaw = _wrap(arrays["eta"][:, 2] - arrays["psi_ref"])
+    e_yaw = wrap_angles(arrays["eta"][:, 2] - arrays["psi_ref"])
     after = t >= settle_time
     dt = np.diff(t, prepend=t[0])
     return {

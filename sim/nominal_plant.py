@@ -58,6 +58,7 @@ import numpy as np
 
 from uam_pin.errors import InputError
 from uam_pin.model import GRAVITY
+from uam_pin.rotations import R_from_euler_zyx
 from uam_pin.types import Truth, VehicleState
 
 __all__ = ["simulate_nominal", "simulate_translational", "project_to_so3"]
@@ -284,8 +285,6 @@ def _stage(state, ks, h, R):
 
 def _R_realizing_force(F: np.ndarray, psi: float) -> np.ndarray:
     """R_b^n with R e3 = F/|F| and yaw psi (eq. 4.4 inverted; perfect inner loop)."""
-    from uam_pin.frames import R_from_euler_zyx
-
     u = float(np.linalg.norm(F))
     if u <= 0.0:
         return R_from_euler_zyx(np.array([0.0, 0.0, psi]))

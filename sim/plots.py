@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from uam_pin.rotations import wrap_angles
+
 __all__ = ["make_plots"]
 
 _AXES = ("n1 (north)", "n2 (east)", "n3 (down)")
@@ -49,7 +51,7 @@ def _errors(plt, a, title):
     axes[0].plot(a["t"], np.linalg.norm(e, axis=1), "k", lw=1.2, label="|e|")
     axes[0].set_ylabel("position error [m]")
     axes[0].legend(loc="upper right")
-    e_psi = (a["eta"][:, 2] - a["psi_ref"] + np.pi) % (2 * np.pi) - np.pi
+    e_psi = wrap_angles(a["eta"][:, 2] - a["psi_ref"])
     axes[1].plot(a["t"], e_psi, lw=1)
     axes[1].set_ylabel("yaw error [rad]")
     axes[1].set_xlabel("time [s]")

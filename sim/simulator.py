@@ -20,6 +20,7 @@ import pinocchio as pin
 from sim.actuators import MotorLag
 from sim.integrator import rk4_step_aug
 from uam_pin.frames import T_FLIP, vehicle_state_from_pin
+from uam_pin.rotations import cross, euler_zyx_from_R
 from uam_pin.types import ArmState, Truth
 
 __all__ = ["Simulator", "SimResult", "PayloadEvents"]
@@ -434,13 +435,6 @@ _EMPTY = np.zeros(0)
 _FLIP_SIGNS = np.outer(np.diag(T_FLIP), np.diag(T_FLIP))
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b for (3,) vectors (np.cross costs ~15 us on single vectors)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
-
-
 class _Recorder:
     """Preallocated arrays at the output rate (DESIGN.md § Recording)."""
 
@@ -504,8 +498,6 @@ class _Recorder:
         attached,
         accel,
     ):
-        from uam_pin.frames import euler_zyx_from_R
-
         i, a = self.i, self.a
         if i >= self.n:
             return
@@ -531,7 +523,7 @@ class _Recorder:
         a["truth_m"][i], a["truth_J"][i] = truth.m, truth.J
         a["truth_d_f"][i], a["truth_d_tau"][i] = truth.d_f, truth.d_tau
         a["lyapunov"][i] = V
-        a["v_dot_ned"][i] = y.R @ (T_FLIP @ (accel[0:3] + _cross(v[3:6], v[0:3])))
+        a["v_dot_ned"][i] = y.R @ (T_FLIP @ (accel[0:3] + cross(v[3:6], v[0:3])))
         a["omega_dot_frd"][i] = T_FLIP @ accel[3:6]
         a["alpha_ddot"][i] = accel[6:]
         if ee is not None:

@@ -17,7 +17,15 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from uam_pin.errors import ConventionError, InputError
+from uam_pin.errors import InputError
+from uam_pin.rotations import (
+    GIMBAL_MARGIN_RAD,
+    R_from_euler_zyx,
+    check_pitch,
+    euler_zyx_from_R,
+    skew,
+)
+from uam_pin.types import VehicleState
 
 __all__ = [
     "T_FLIP",
@@ -36,43 +44,6 @@ __all__ = [
 
 #: The half-turn about x that maps NED <-> NWU and FRD <-> FLU.
 T_FLIP = np.diag([1.0, -1.0, -1.0])
-
-#: Distance from theta = +-pi/2 below which the Euler conversion refuses [rad].
-GIMBAL_MARGIN_RAD = 1e-3
-
-
-def skew(x: np.ndarray) -> np.ndarray:
-    """S(x) of Sec. 2.2.1: ``S(x) @ y == np.cross(x, y)``."""
-    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
-
-
-def R_from_euler_zyx(eta: np.ndarray) -> np.ndarray:
-    """R_b^n = R_z(psi) R_y(theta) R_x(phi), eq. 2.2. ``eta = (phi, theta, psi)`` [rad]."""
-    phi, theta, psi = eta
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, st = np.cos(theta), np.sin(theta)
-    cp, sp = np.cos(psi), np.sin(psi)
-    return np.array(
-        [
-            [ct * cp, sf * st * cp - cf * sp, cp * st * cf + sp * sf],
-            [ct * sp, sp * st * sf + cp * cf, cf * st * sp - sf * cp],
-            [-st, ct * sf, ct * cf],
-        ]
-    )
-
-
-def euler_zyx_from_R(R: np.ndarray) -> np.ndarray:
-    """Inverse of eq. 2.2: ZYX Euler angles (phi, theta, psi) [rad] of R_b^n.
-
-    Raises:
-        ConventionError: if theta is within ``GIMBAL_MARGIN_RAD`` of +-pi/2,
-            where eq. 2.2 cannot be inverted (gimbal lock).
-    """
-    theta = np.arctan2(-R[2, 0], np.hypot(R[2, 1], R[2, 2]))
-    _check_theta(theta)
-    phi = np.arctan2(R[2, 1], R[2, 2])
-    psi = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([phi, theta, psi])
 
 
 def W_of_eta(eta: np.ndarray) -> np.ndarray:
@@ -96,14 +67,6 @@ def W_dot_of_eta(eta: np.ndarray, eta_dot: np.ndarray) -> np.ndarray:
             [0.0, -cf * dphi, -sf * ct * dphi - cf * st * dtheta],
         ]
     )
-
-
-def _check_theta(theta: float) -> None:
-    if abs(abs(theta) - np.pi / 2) < GIMBAL_MARGIN_RAD:
-        raise ConventionError(
-            f"pitch theta = {theta:.9f} rad is at +-pi/2 (gimbal lock): W(eta) of eq. 2.4 "
-            "is singular, so the thesis coordinates x = [p, eta, alpha] are undefined there"
-        )
 
 
 def velocity_map(eta: np.ndarray, n_arm: int) -> np.ndarray:
@@ -160,7 +123,7 @@ def to_thesis(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     R_world_flu = quat.toRotationMatrix()
     R = T_FLIP @ R_world_flu @ T_FLIP
     eta = euler_zyx_from_R(R)
-    _check_theta(eta[1])
+    check_pitch(eta[1])
     p_ned = T_FLIP @ q[0:3]
     p_dot_ned = R @ (T_FLIP @ v[0:3])
     omega_frd = T_FLIP @ v[3:6]
@@ -178,7 +141,7 @@ def from_thesis(x: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, np.ndarray
     n_arm = x.shape[0] - 6
     xdot = _as_vector("xdot", xdot, 6 + n_arm)
     eta = x[3:6]
-    _check_theta(eta[1])
+    check_pitch(eta[1])
     R = R_from_euler_zyx(eta)
     R_world_flu = T_FLIP @ R @ T_FLIP
     quat = pin.Quaternion(R_world_flu)
@@ -195,8 +158,6 @@ def vehicle_state_from_pin(q: np.ndarray, v: np.ndarray):
     formula, not normalized), ``p = T q[0:3]``, ``v^n = R T v[0:3]``,
     ``omega_frd = T v[3:6]``, written out in scalars (this runs every control step).
     """
-    from uam_pin.types import VehicleState
-
     px, py, pz, x, y, z, w = np.asarray(q, dtype=float)[0:7].tolist()
     vx, vy, vz, wx, wy, wz = np.asarray(v, dtype=float)[0:6].tolist()
     tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z

@@ -27,6 +27,7 @@ from uam_pin.frames import (
     velocity_map,
     velocity_map_dot,
 )
+from uam_pin.rotations import cross
 from uam_pin.rotors import RotorSet, load_rotor_sidecar
 
 __all__ = ["UAM", "GRAVITY", "HOVER_LIMIT"]
@@ -36,13 +37,6 @@ GRAVITY = 9.81
 
 #: Default largest share of the total rotor thrust that hovering may need.
 HOVER_LIMIT = 0.8
-
-
-def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of (3,) vectors, the formula of np.cross (~20x cheaper on one pair)."""
-    a0, a1, a2 = a.tolist()
-    b0, b1, b2 = b.tolist()
-    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 class UAM:
@@ -280,7 +274,7 @@ class UAM:
         m, J_flu = M[0, 0], M[3:6, 3:6]
         R_world_flu = pin.Quaternion(q[6], q[3], q[4], q[5]).normalized().toRotationMatrix()
         R_ned_frd = T_FLIP @ R_world_flu @ T_FLIP
-        accel_flu = a[0:3] + _cross3(v[3:6], v[0:3])  # classical accel of the origin
+        accel_flu = a[0:3] + cross(v[3:6], v[0:3])  # classical accel of the origin
         v_dot_ned = R_ned_frd @ (T_FLIP @ accel_flu)
         row_p = R_ned_frd @ (T_FLIP @ tau[0:3])  # thesis row p of M xdd + C xd + G
         gravity_ned = np.array([0.0, 0.0, GRAVITY])
@@ -289,7 +283,7 @@ class UAM:
         omega_dot_frd = T_FLIP @ a[3:6]
         J = T_FLIP @ J_flu @ T_FLIP
         torque_frd = T_FLIP @ tau[3:6]  # body torque the motion needs (tau_q + tau_ext)
-        d_tau = J @ omega_dot_frd + _cross3(omega_frd, J @ omega_frd) - torque_frd + tau_ext_frd
+        d_tau = J @ omega_dot_frd + cross(omega_frd, J @ omega_frd) - torque_frd + tau_ext_frd
         return d_f, d_tau  # eq. 2.50b
 
     def base_wrench_pin(self, u, tau_frd, f_ext_ned, tau_ext_frd, q) -> np.ndarray:

@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uam_pin.rotations import euler_zyx_from_R
+
 __all__ = ["VehicleState", "ArmState", "Reference", "Command", "Truth"]
 
 
@@ -32,8 +34,6 @@ class VehicleState:
     @property
     def eta(self) -> np.ndarray:
         """ZYX Euler angles (phi, theta, psi) [rad] of R (eq. 2.2)."""
-        from uam_pin.frames import euler_zyx_from_R
-
         return euler_zyx_from_R(self.R)
 
 

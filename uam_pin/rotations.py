@@ -1,0 +1,137 @@
+"""Rotations and 3-vector helpers: the leaf module every layer shares.
+
+It imports nothing of the project but ``uam_pin.errors`` and ``uam_pin.jit``, so
+``frames`` and ``types`` (and the control laws) can all use it without a cycle.
+
+Two kinds of helpers live here, one implementation each:
+
+- scalar kernels compiled with numba (``uam_pin.jit.njit``), on 3-sequences
+  (tuples or arrays) and scalars, written with ``math.*`` and explicit products so
+  that the compiled and the Python code (``UAM_NO_JIT=1``) agree bitwise:
+  :func:`cross3`, :func:`dot3`, :func:`wrap`;
+- NumPy helpers on arrays: :func:`skew`, :func:`vee`, :func:`cross`,
+  :func:`wrap_angle`, :func:`wrap_angles`, :func:`R_from_euler_zyx` (eq. 2.2) and
+  its inverse :func:`euler_zyx_from_R`.
+
+Angle wrapping has one convention, ``wrap(a) = (a + pi) mod 2 pi - pi`` in
+[-pi, pi), with the floored ``mod`` of Python's ``%`` (numba and NumPy's
+``remainder`` compute the same bits).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from uam_pin.errors import ConventionError
+from uam_pin.jit import njit
+
+__all__ = [
+    "GIMBAL_MARGIN_RAD",
+    "cross3",
+    "dot3",
+    "wrap",
+    "wrap_angle",
+    "wrap_angles",
+    "skew",
+    "vee",
+    "cross",
+    "R_from_euler_zyx",
+    "euler_zyx_from_R",
+    "check_pitch",
+]
+
+#: Distance from theta = +-pi/2 below which the Euler conversion refuses [rad].
+GIMBAL_MARGIN_RAD = 1e-3
+
+_PI = math.pi
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def cross3(a, b):
+    """a x b of two 3-sequences, as a tuple (the formula of ``np.cross``)."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
+
+
+@njit(cache=True)
+def dot3(a, b):
+    """a . b of two 3-sequences, summed in index order."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def wrap(angle):
+    """``angle`` wrapped to [-pi, pi) [rad]: ``(angle + pi) % 2 pi - pi`` (NaN stays NaN)."""
+    return (angle + _PI) % _TWO_PI - _PI
+
+
+def wrap_angle(angle: float) -> float:
+    """:func:`wrap` of one angle [rad], as a Python float."""
+    return float(wrap(float(angle)))
+
+
+def wrap_angles(angles) -> np.ndarray:
+    """:func:`wrap` elementwise on an array of angles [rad] (same bits as the scalar)."""
+    return np.remainder(np.asarray(angles, dtype=float) + _PI, _TWO_PI) - _PI
+
+
+def skew(x) -> np.ndarray:
+    """S(x) of Sec. 2.2.1, (3, 3): ``S(x) @ y == np.cross(x, y)``."""
+    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+
+
+@njit(cache=True)
+def vee(S):
+    """vee of the skew part of a (3, 3) array S, (3,): ``skew(vee(S)) = (S - S^T) / 2``."""
+    return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
+
+
+@njit(cache=True)
+def cross(a, b):
+    """a x b of two (3,) vectors as an array (``np.cross`` costs ~15 us on one pair)."""
+    c = cross3(a, b)
+    return np.array([c[0], c[1], c[2]])
+
+
+def R_from_euler_zyx(eta) -> np.ndarray:
+    """R_b^n = R_z(psi) R_y(theta) R_x(phi), eq. 2.2. ``eta = (phi, theta, psi)`` [rad]."""
+    phi, theta, psi = eta
+    cf, sf = np.cos(phi), np.sin(phi)
+    ct, st = np.cos(theta), np.sin(theta)
+    cp, sp = np.cos(psi), np.sin(psi)
+    return np.array(
+        [
+            [ct * cp, sf * st * cp - cf * sp, cp * st * cf + sp * sf],
+            [ct * sp, sp * st * sf + cp * cf, cf * st * sp - sf * cp],
+            [-st, ct * sf, ct * cf],
+        ]
+    )
+
+
+def check_pitch(theta: float) -> None:
+    """Refuse a pitch within ``GIMBAL_MARGIN_RAD`` of +-pi/2, where eq. 2.4 is singular.
+
+    Raises:
+        ConventionError: at gimbal lock.
+    """
+    if abs(abs(theta) - np.pi / 2) < GIMBAL_MARGIN_RAD:
+        raise ConventionError(
+            f"pitch theta = {theta:.9f} rad is at +-pi/2 (gimbal lock): W(eta) of eq. 2.4 "
+            "is singular, so the thesis coordinates x = [p, eta, alpha] are undefined there"
+        )
+
+
+def euler_zyx_from_R(R) -> np.ndarray:
+    """Inverse of eq. 2.2: ZYX Euler angles (phi, theta, psi) [rad] of R_b^n, (3,).
+
+    Raises:
+        ConventionError: if theta is within ``GIMBAL_MARGIN_RAD`` of +-pi/2,
+            where eq. 2.2 cannot be inverted (gimbal lock).
+    """
+    theta = np.arctan2(-R[2, 0], np.hypot(R[2, 1], R[2, 2]))
+    check_pitch(theta)
+    phi = np.arctan2(R[2, 1], R[2, 2])
+    psi = np.arctan2(R[1, 0], R[0, 0])
+    return np.array([phi, theta, psi])
