@@ -31,9 +31,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import Controller
+from controllers.base import ImageFeatureController
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
+from uam_pin.rotations import wrap_angle
 
 __all__ = [
     "IbvsMeasurement",
@@ -215,11 +216,7 @@ def inner_loop_poles(gains: dict, J_diag) -> dict[str, np.ndarray]:
     return out
 
 
-def _wrap(a: float) -> float:
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
-
-
-class IbvsController(Controller):
+class IbvsController(ImageFeatureController):
     """Inner-outer IBVS line-following controller of Ch. 3.
 
     Args:
@@ -328,7 +325,7 @@ class IbvsController(Controller):
         dphi, dtheta, dpsi = float(y.eta_dot[0]), float(y.eta_dot[1]), float(y.eta_dot[2])
         e_phi = phi - phi_ref
         e_theta = theta - theta_ref
-        e_yaw = _wrap(psi - psi_ref)
+        e_yaw = wrap_angle(psi - psi_ref)
         tau = np.array(
             [
                 -(k3f / k2f) * dphi - (k3f / k1f) * e_phi - k3f * float(xc[_IPHI]),
@@ -352,11 +349,3 @@ class IbvsController(Controller):
         )
         cmd = IbvsCommand(f_T, tau, phi_ref, theta_ref, psi_ref, f_bar)
         return xdot, cmd
-
-    def derivative(self, t, xc, y, r, truth=None) -> np.ndarray:
-        """Observer, yaw-integral and PID-integral states, shape (10,)."""
-        return self.evaluate(t, xc, y, r)[0]
-
-    def output(self, t, xc, y, r, truth=None) -> IbvsCommand:
-        """Normalized thrust, torque and attitude references (an ``IbvsCommand``)."""
-        return self.evaluate(t, xc, y, r)[1]
