@@ -71,6 +71,7 @@ from sim.vision import (
 )
 from uam_pin.errors import ConfigError
 from uam_pin.frames import T_FLIP, from_thesis
+from uam_pin.rotations import euler_zyx
 
 __all__ = [
     "PitchProfile",
@@ -272,9 +273,7 @@ def _state(q: np.ndarray, v: np.ndarray):
     )
     # R_ned_frd = T Rw T, T = diag(1, -1, -1)
     r20, r21, r22 = -Rw[2][0], Rw[2][1], Rw[2][2]
-    phi = math.atan2(r21, r22)
-    theta = math.atan2(-r20, math.hypot(r21, r22))
-    psi = math.atan2(-Rw[1][0], Rw[0][0])
+    phi, theta, psi = euler_zyx(Rw[0][0], -Rw[1][0], r20, r21, r22)
     w1, w2, w3 = float(v[3]), -float(v[4]), -float(v[5])  # omega_frd = T omega_flu
     sf, cf = math.sin(phi), math.cos(phi)
     tt, ct = math.tan(theta), math.cos(theta)

@@ -37,6 +37,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from uam_pin.errors import InputError
+from uam_pin.rotations import euler_zyx
 
 __all__ = [
     "VisionError",
@@ -573,8 +574,8 @@ def true_features(
     alpha, rho, vis, _ = image_lines(target, camera, p_ned, R_ned_frd)
     if not np.all(vis):
         return np.full(3, np.nan), False
-    phi = math.atan2(R_ned_frd[2, 1], R_ned_frd[2, 2])
-    theta = math.atan2(-R_ned_frd[2, 0], math.hypot(R_ned_frd[2, 1], R_ned_frd[2, 2]))
+    R = R_ned_frd
+    phi, theta, _ = euler_zyx(R[0, 0], R[1, 0], R[2, 0], R[2, 1], R[2, 2])
     av, rv = virtual_lines(alpha, rho, phi, theta, camera.focal_px)
     return moment_features(av, rv, mu_star, epsilon), True
 

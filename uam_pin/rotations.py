@@ -8,7 +8,7 @@ Two kinds of helpers live here, one implementation each:
 - scalar kernels compiled with numba (``uam_pin.jit.njit``), on 3-sequences
   (tuples or arrays) and scalars, written with ``math.*`` and explicit products so
   that the compiled and the Python code (``UAM_NO_JIT=1``) agree bitwise:
-  :func:`cross3`, :func:`dot3`, :func:`wrap`;
+  :func:`cross3`, :func:`dot3`, :func:`wrap`, :func:`euler_zyx`;
 - NumPy helpers on arrays: :func:`skew`, :func:`vee`, :func:`cross`,
   :func:`wrap_angle`, :func:`wrap_angles`, :func:`R_from_euler_zyx` (eq. 2.2) and
   its inverse :func:`euler_zyx_from_R`.
@@ -38,6 +38,7 @@ __all__ = [
     "vee",
     "cross",
     "R_from_euler_zyx",
+    "euler_zyx",
     "euler_zyx_from_R",
     "check_pitch",
 ]
@@ -123,6 +124,19 @@ def check_pitch(theta: float) -> None:
         )
 
 
+@njit(cache=True)
+def euler_zyx(r00, r10, r20, r21, r22):
+    """(phi, theta, psi) [rad] of eq. 2.2 from the five entries of R_b^n it needs.
+
+    The kernel form (no gimbal-lock check): theta = atan2(-r20, sqrt(r21^2 + r22^2)).
+    """
+    return (
+        math.atan2(r21, r22),
+        math.atan2(-r20, math.sqrt(r21 * r21 + r22 * r22)),
+        math.atan2(r10, r00),
+    )
+
+
 def euler_zyx_from_R(R) -> np.ndarray:
     """Inverse of eq. 2.2: ZYX Euler angles (phi, theta, psi) [rad] of R_b^n, (3,).
 
@@ -130,8 +144,7 @@ def euler_zyx_from_R(R) -> np.ndarray:
         ConventionError: if theta is within ``GIMBAL_MARGIN_RAD`` of +-pi/2,
             where eq. 2.2 cannot be inverted (gimbal lock).
     """
-    theta = np.arctan2(-R[2, 0], np.hypot(R[2, 1], R[2, 2]))
-    check_pitch(theta)
-    phi = np.arctan2(R[2, 1], R[2, 2])
-    psi = np.arctan2(R[1, 0], R[0, 0])
-    return np.array([phi, theta, psi])
+    R = np.asarray(R, dtype=float)
+    eta = euler_zyx(R[0, 0], R[1, 0], R[2, 0], R[2, 1], R[2, 2])
+    check_pitch(eta[1])
+    return np.array(eta)
