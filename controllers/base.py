@@ -13,17 +13,36 @@ Two families, by what they measure:
 - :class:`ImageFeatureController`: image-based visual servoing (Ch. 3). It sees
   image features and a sampled attitude, not the vehicle state, so it flies only
   the scenarios that have a camera.
+
+Every law of the project is written once, as a compiled batch kernel over K
+vehicles (DESIGN.md § Batch-first). :class:`KernelController` is the readable
+single-vehicle view of such a law: its ``output``, ``derivative``, ``post_step``
+and ``lyapunov`` call the same kernels with K = 1. A user's own law can instead
+subclass :class:`Controller` directly and implement ``output`` (and
+``derivative``) in plain Python; the engine then runs it vehicle by vehicle.
 """
 
 from __future__ import annotations
 
 import abc
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
-from uam_pin.types import Command, Reference, Truth, VehicleState
+from uam_pin.types import (
+    CMD_SIZE,
+    Command,
+    Reference,
+    Truth,
+    VehicleState,
+    command_from_row,
+    reference_row,
+    state_row,
+    truth_row,
+)
 
-__all__ = ["Controller", "ImageFeatureController"]
+__all__ = ["Controller", "ImageFeatureController", "KernelController", "BatchLaw"]
 
 
 class _DynamicalController:
@@ -82,6 +101,95 @@ class Controller(_DynamicalController, abc.ABC):
     ) -> float:
         """The Lyapunov function the thesis proves non-increasing, if any."""
         raise NotImplementedError(f"controller {self.name!r} has no Lyapunov function")
+
+
+class BatchLaw(NamedTuple):
+    """The compiled kernels of one state-feedback law, over K vehicles in lockstep.
+
+    Arrays are float64 with a leading batch axis K (C-contiguous rows): ``XC``
+    (K, n_xc) controller states, ``Y`` (K, STATE_SIZE) measured states, ``REF``
+    (K, REF_SIZE) references, ``TR`` (K, TRUTH_SIZE) ground truth (read only by
+    oracle laws), ``P`` (K, n_p) per-vehicle parameters (gains, options; see the
+    law's ``params``), ``active`` (K,) bool (False: frozen, skip the vehicle). The
+    column layouts are in ``uam_pin.types``. ``t`` [s] is shared by the batch.
+
+    Attributes:
+        evaluate: ``evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active)`` writes the
+            command rows ``CMD`` (K, CMD_SIZE) and the state derivatives ``XCD``
+            (K, n_xc) in one pass (output and derivative share their terms).
+        project: ``project(t, XC, P, active)`` or None: the projection of the
+            estimates after an integration step, in place (``post_step``).
+        lyapunov: ``lyapunov(t, XC, Y, REF, TR, P, V, active)`` or None: writes the
+            Lyapunov function the thesis proves non-increasing into ``V`` (K,).
+    """
+
+    evaluate: Callable
+    project: Callable | None = None
+    lyapunov: Callable | None = None
+
+
+_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
+
+
+class KernelController(Controller):
+    """A state-feedback law whose one implementation is a :class:`BatchLaw`.
+
+    Subclasses provide ``batch_law()`` (module-level compiled kernels), ``params()``
+    (their per-vehicle parameter row) and ``x0()``; ``output``, ``derivative``,
+    ``post_step`` and ``lyapunov`` below are the K = 1 view of those kernels, so
+    the engine and this object can never disagree.
+    """
+
+    @abc.abstractmethod
+    def batch_law(self) -> BatchLaw:
+        """The law's kernels (the same object for every instance of the class)."""
+
+    @abc.abstractmethod
+    def params(self) -> np.ndarray:
+        """This instance's parameter row (n_p,) float64: gains and options, as the
+        kernels read them (booleans as 0.0 / 1.0)."""
+
+    def batch_key(self) -> tuple:
+        """Instances with equal keys can share one batch (same kernels and sizes)."""
+        return (type(self).__name__, len(self.x0()), len(self.params()))
+
+    def _rows(self, xc, y, r, truth):
+        xc = np.ascontiguousarray(xc, dtype=float).reshape(1, -1)
+        Y = state_row(y).reshape(1, -1)
+        REF = reference_row(r).reshape(1, -1)
+        TR = truth_row(truth).reshape(1, -1)
+        return xc, Y, REF, TR, self.params().reshape(1, -1)
+
+    def evaluate(self, t, xc, y, r, truth=None) -> tuple[np.ndarray, Command]:
+        """(xc_dot (n_xc,), Command) of the law at one vehicle (K = 1)."""
+        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
+        CMD = np.empty((1, CMD_SIZE))
+        XCD = np.empty_like(XC)
+        self.batch_law().evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, _ACTIVE_ONE)
+        return XCD[0], command_from_row(CMD[0])
+
+    def output(self, t, xc, y, r, truth=None) -> Command:
+        return self.evaluate(t, xc, y, r, truth)[1]
+
+    def derivative(self, t, xc, y, r, truth=None) -> np.ndarray:
+        return self.evaluate(t, xc, y, r, truth)[0]
+
+    def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
+        project = self.batch_law().project
+        if project is None:
+            return xc
+        XC = np.array(xc, dtype=float).reshape(1, -1)
+        project(float(t), XC, self.params().reshape(1, -1), _ACTIVE_ONE)
+        return XC[0]
+
+    def lyapunov(self, t, xc, y, r, truth) -> float:
+        kernel = self.batch_law().lyapunov
+        if kernel is None:
+            return super().lyapunov(t, xc, y, r, truth)
+        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
+        V = np.empty(1)
+        kernel(float(t), XC, Y, REF, TR, P, V, _ACTIVE_ONE)
+        return float(V[0])
 
 
 class ImageFeatureController(_DynamicalController, abc.ABC):
