@@ -40,6 +40,10 @@ which equals the linear law above while ``|u| <= M`` and ``|omega_n/(2 zeta)(u -
 ``|x1| <= M`` and ``|x2| <= R`` once inside, and keeps the three outputs exact derivatives
 of each other. Both default to None (no limit).
 
+The law is one compiled scalar kernel, :func:`lowpass_accel` (one channel, limits as
+``inf`` when off), which the batch laws of IOABSC and ABSC call per channel and which
+this class applies channel by channel (the readable view; same bits).
+
 Public API (stable; used by IOABSC and ABSC):
 ``LowPassDifferentiator(n, bandwidth_rad_s=50.0, damping=1.0, max_value=None,
 max_rate=None)`` with attributes
@@ -50,11 +54,31 @@ max_rate=None)`` with attributes
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from uam_pin.errors import ConfigError, InputError
+from uam_pin.jit import njit
 
-__all__ = ["LowPassDifferentiator"]
+__all__ = ["LowPassDifferentiator", "lowpass_accel"]
+
+
+@njit(cache=True)
+def lowpass_accel(x1, x2, u, w2, two_zw, max_value, max_rate):
+    """x2_dot of one channel (module docstring): the linear law, or the command filter.
+
+    Args:
+        x1, x2: filter state (value, rate) of the channel; u: its input.
+        w2: omega_n^2 [1/s^2]; two_zw: 2 zeta omega_n [1/s].
+        max_value, max_rate: limits M, R (``math.inf`` when off; both inf: linear law).
+    """
+    if max_value == math.inf and max_rate == math.inf:
+        return w2 * (u - x1) - two_zw * x2
+    u = min(max(u, -max_value), max_value)
+    rate_cmd = (w2 / two_zw) * (u - x1)
+    rate_cmd = min(max(rate_cmd, -max_rate), max_rate)
+    return two_zw * (rate_cmd - x2)
 
 
 class LowPassDifferentiator:
@@ -95,19 +119,21 @@ class LowPassDifferentiator:
         self.damping = float(damping)
         self.max_value = None if max_value is None else float(max_value)
         self.max_rate = None if max_rate is None else float(max_rate)
-        self._w2 = self.bandwidth_rad_s**2
-        self._2zw = 2.0 * self.damping * self.bandwidth_rad_s
-        self._limited = self.max_value is not None or self.max_rate is not None
+        w = self.bandwidth_rad_s
+        #: (w2, two_zw, max_value, max_rate): the arguments of ``lowpass_accel``.
+        self.kernel_params = (
+            w * w,
+            2.0 * self.damping * w,
+            math.inf if self.max_value is None else self.max_value,
+            math.inf if self.max_rate is None else self.max_rate,
+        )
 
     def _accel(self, x1: np.ndarray, x2: np.ndarray, u: np.ndarray) -> np.ndarray:
-        if not self._limited:
-            return self._w2 * (u - x1) - self._2zw * x2
-        if self.max_value is not None:
-            u = np.clip(u, -self.max_value, self.max_value)
-        rate_cmd = (self._w2 / self._2zw) * (u - x1)
-        if self.max_rate is not None:
-            rate_cmd = np.clip(rate_cmd, -self.max_rate, self.max_rate)
-        return self._2zw * (rate_cmd - x2)
+        u = np.broadcast_to(np.asarray(u, dtype=float), x1.shape)
+        return np.array(
+            [lowpass_accel(float(a), float(b), float(c), *self.kernel_params)
+             for a, b, c in zip(x1, x2, u, strict=True)]
+        )
 
     def x0(self, value0: np.ndarray | None = None, rate0: np.ndarray | None = None) -> np.ndarray:
         """Initial filter state ``[x1, x2]``, shape (2 n,).
