@@ -32,6 +32,11 @@ non-increasing; and noise reaches ``rate`` and ``accel`` with gains 3 w and 3 w^
 high frequency (the same orders as the second-order filter). The three poles sit
 at ``-w``: an explicit RK4 step is stable for ``dt < 2.78 / w``.
 
+The law is one compiled scalar kernel, :func:`observer_derivative` (one channel), which
+the batch law of IOABSC calls per channel and which this class applies channel by
+channel (the readable view; same bits). Its first two rates are the rate and accel
+outputs.
+
 Public API, the same as ``LowPassDifferentiator`` (stable; used by IOABSC):
 ``ObserverDifferentiator(n, bandwidth_rad_s=50.0)`` with ``n``, ``n_states`` (= 3 n),
 ``bandwidth_rad_s``, ``x0(value0=None, rate0=None)``, ``derivative(xf, u)``,
@@ -44,8 +49,22 @@ import numpy as np
 
 from controllers.filters import channel_vector
 from uam_pin.errors import ConfigError
+from uam_pin.jit import njit
 
-__all__ = ["ObserverDifferentiator"]
+__all__ = ["ObserverDifferentiator", "observer_derivative"]
+
+
+@njit(cache=True)
+def observer_derivative(x1, x2, x3, u, l1, l2, l3):
+    """(x1_dot, x2_dot, x3_dot) = (x2 + l1 e, x3 + l2 e, l3 e), e = u - x1, of one channel
+    (module docstring); x1_dot and x2_dot are the rate and accel outputs.
+
+    Args:
+        x1, x2, x3: observer state of the channel; u: its input.
+        l1, l2, l3: the gains (3 w, 3 w^2, w^3).
+    """
+    e = u - x1
+    return x2 + l1 * e, x3 + l2 * e, l3 * e
 
 
 class ObserverDifferentiator:
@@ -70,7 +89,8 @@ class ObserverDifferentiator:
         self.n = int(n)
         self.n_states = 3 * self.n
         self.bandwidth_rad_s = float(w)
-        self._l1, self._l2, self._l3 = 3.0 * w, 3.0 * w * w, float(w) ** 3
+        #: (l1, l2, l3) = (3 w, 3 w^2, w^3): the gain arguments of ``observer_derivative``.
+        self.kernel_params = (3.0 * w, 3.0 * w * w, float(w) ** 3)
 
     def _split(self, xf: np.ndarray):
         n = self.n
@@ -85,20 +105,26 @@ class ObserverDifferentiator:
             xf[self.n : 2 * self.n] = self._check(rate0, "rate0")
         return xf
 
+    def _rates(self, xf: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """(3, n): ``observer_derivative`` of every channel."""
+        x1, x2, x3 = self._split(np.asarray(xf, dtype=float))
+        u = np.broadcast_to(np.asarray(u, dtype=float), x1.shape)
+        return np.array(
+            [observer_derivative(float(a), float(b), float(c), float(d), *self.kernel_params)
+             for a, b, c, d in zip(x1, x2, x3, u, strict=True)]
+        ).T
+
     def derivative(self, xf: np.ndarray, u: np.ndarray) -> np.ndarray:
         """``[x2 + l1 e, x3 + l2 e, l3 e]`` with ``e = u - x1``, shape (3 n,)."""
-        x1, x2, x3 = self._split(xf)
-        e = u - x1
-        return np.concatenate([x2 + self._l1 * e, x3 + self._l2 * e, self._l3 * e])
+        return self._rates(xf, u).reshape(-1)
 
     def outputs(
         self, xf: np.ndarray, u: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(value, rate, accel) = (x1, x2 + l1 e, x3 + l2 e), each (n,); rate and accel
         depend on the current input u."""
-        x1, x2, x3 = self._split(xf)
-        e = u - x1
-        return x1.copy(), x2 + self._l1 * e, x3 + self._l2 * e
+        rates = self._rates(xf, u)
+        return np.array(xf[: self.n], dtype=float), rates[0], rates[1]
 
     def value(self, xf: np.ndarray) -> np.ndarray:
         """Observed value x1, (n,)."""
