@@ -119,30 +119,73 @@ d_f_hat(0) = d_tau_hat(0) = 0; the filter starts at rest at zero.
 State layout xc (18,) with the low-pass differentiator: [a_hat, d_f_hat (3), J_v_hat (6),
 d_tau_hat (3), filter x1 (phi_d, theta_d), filter x2 (2), projection_count]; with the
 observer differentiator (20,): the filter block is x1, x2, x3 (2 each).
+
+One implementation, compiled (DESIGN.md § Batch-first). The law above is written once,
+as the per-vehicle numba function ``_law`` on 1-D row views (scalars and 3-tuples, no
+array temporaries), and :data:`IOABSC_LAW` holds its batch kernels over K vehicles:
+``evaluate`` (command and xc_dot), ``project`` (the estimate projections of
+``post_step``) and ``lyapunov`` (V_2 + V_omega,2). The class :class:`IOABSC` is the
+readable K = 1 view; ``force_command``, ``x0_for``, ``lyapunov_outer`` and
+``lyapunov_inner`` call the same compiled pieces (``_outer``, ``_lyapunov_outer``,
+``_lyapunov_inner``) on one row. Every gain, option and nominal parameter of a vehicle
+is a column of its ``params()`` row (layout: the ``P_*`` constants below; booleans as
+0.0 / 1.0, a bound that is off as ``inf``, columns of the other differentiator NaN), so
+one batch holds K different gain sets. The two differentiators have different state
+sizes; ``batch_key()`` separates them.
+
+The analytic ``attitude_reference`` option is a Python callable of t; the view writes
+its value at t into the columns ``P_ETA_D``.. of the row before each call (flag
+``P_ATT_REF``), so those columns are time-varying parameters: an engine that batches
+such an instance must refresh them (``params_at(t)``) at every evaluation.
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import Controller
-from controllers.filters import LowPassDifferentiator
+from controllers.base import BatchLaw, KernelController
+from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
-from controllers.observer_differentiator import ObserverDifferentiator
-from controllers.regressors import J_from_Jv, Jv_from_J, Phi, Psi
+from controllers.observer_differentiator import ObserverDifferentiator, observer_derivative
+from controllers.regressors import J_from_Jv, Jv_from_J
 from uam_pin.errors import ConfigError
-from uam_pin.frames import W_dot_of_eta, W_of_eta
-from uam_pin.rotations import euler_zyx_from_R, wrap_angle
-from uam_pin.types import Command, Reference, Truth, VehicleState
+from uam_pin.jit import njit
+from uam_pin.rotations import dot3, wrap
+from uam_pin.types import (
+    CMD_SIZE,
+    CMD_TAU,
+    CMD_U,
+    REF_A,
+    REF_P,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    REF_V,
+    STATE_ETA,
+    STATE_OMEGA,
+    STATE_P,
+    STATE_V,
+    TRUTH_D_F,
+    TRUTH_D_TAU,
+    TRUTH_J,
+    TRUTH_M,
+    Command,
+    Reference,
+    Truth,
+    VehicleState,
+    command_from_row,
+)
 
-__all__ = ["IOABSC", "DEFAULT_GAINS", "force_to_thrust_attitude", "GRAVITY"]
+__all__ = ["IOABSC", "IOABSC_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "GRAVITY",
+           "P_SIZE", "PARAM_NAMES"]
 
 #: Gravitational acceleration [m/s^2] (= uam_pin.model.GRAVITY).
 GRAVITY = 9.81
-_E3 = np.array([0.0, 0.0, 1.0])
+_INF = math.inf
+_LOG2 = math.log(2.0)
 
 #: Table 4.3.
 DEFAULT_GAINS: dict[str, object] = {
@@ -156,12 +199,65 @@ DEFAULT_GAINS: dict[str, object] = {
     "Upsilon": np.full(3, 5.0),
 }
 
-# slices of xc
-_A = 0
-_DF = slice(1, 4)
-_JV = slice(4, 10)
-_DT = slice(10, 13)
-_FILT0 = 13  # the differentiator state starts here; its size depends on the differentiator
+# ------------------------------------------------------------------ xc layout
+XC_A, XC_DF, XC_JV, XC_DT = 0, 1, 4, 10
+#: The differentiator state starts here: x1 (phi_d, theta_d) at 13, x2 at 15 (and the
+#: observer's x3 at 17); the projection count is the last entry (17 or 19).
+XC_FILT = 13
+
+# ------------------------------------------------------ parameter row layout
+#: Gains (Table 4.3): k1, k2, lambda, k_df, k_eta, k_omega; Gamma (6), Upsilon (3).
+P_K1, P_K2, P_LAMBDA, P_K_DF, P_K_ETA, P_K_OMEGA, P_GAMMA, P_UPSILON = 0, 1, 2, 3, 4, 5, 6, 12
+#: Nominal mass [kg] and inertia J (9, row-major) [kg m^2] FRD (read by x0, not by the law),
+#: the initial-estimate factors m_hat0_factor, J_hat0_factor.
+P_M_NOM, P_J_NOM, P_M_HAT0_FACTOR, P_J_HAT0_FACTOR = 15, 16, 25, 26
+#: Projection (0/1), a_min, a_max [1/kg], d_f_max [m/s^2], d_tau_max [N m] (inf: off).
+P_PROJECTION, P_A_MIN, P_A_MAX, P_D_F_MAX, P_D_TAU_MAX = 27, 28, 29, 30, 31
+#: Saturated errors z1_max [m], z_eta_max [rad] (inf: off).
+P_Z1_MAX, P_Z_ETA_MAX = 32, 33
+#: Flags (0/1): yaw of eq. 4.4 is the desired one, raw attitude error, thesis_exact (what
+#: it implies is already in the bounds; the law does not read it).
+P_YAW_DESIRED, P_RAW_ATT, P_THESIS_EXACT = 34, 35, 36
+#: Differentiator: kind (0 low-pass, 1 observer), bandwidth [rad/s], damping (low-pass).
+P_DIFF, P_BANDWIDTH, P_DAMPING = 37, 38, 39
+#: Low-pass kernel arguments of ``lowpass_accel``: w^2, 2 zeta w, tilt_max [rad],
+#: tilt_rate_max [rad/s] (inf: off). NaN for the observer.
+P_LP_W2, P_LP_TWO_ZW, P_TILT_MAX, P_TILT_RATE_MAX = 40, 41, 42, 43
+#: Observer gains l1, l2, l3 of ``observer_derivative``. NaN for the low-pass filter.
+P_OBS_L1, P_OBS_L2, P_OBS_L3 = 44, 45, 46
+#: Analytic attitude reference: flag (0/1), eta_d (3), eta_d_dot (3), eta_d_ddot (3) at the
+#: time of the call (NaN without ``attitude_reference``).
+P_ATT_REF, P_ETA_D, P_ETA_D_DOT, P_ETA_D_DDOT = 47, 48, 51, 54
+P_SIZE = 57
+
+#: Name of every column of the parameter row, in order.
+PARAM_NAMES: tuple[str, ...] = (
+    "k1", "k2", "lambda", "k_df", "k_eta", "k_omega",
+    *(f"Gamma[{i}]" for i in range(6)), *(f"Upsilon[{i}]" for i in range(3)),
+    "m_nominal", *(f"J_nominal[{i},{j}]" for i in range(3) for j in range(3)),
+    "m_hat0_factor", "J_hat0_factor",
+    "projection", "a_min", "a_max", "d_f_max", "d_tau_max", "z1_max", "z_eta_max",
+    "yaw_desired", "raw_attitude_error", "thesis_exact",
+    "differentiator", "filter_bandwidth", "filter_damping",
+    "lowpass_w2", "lowpass_two_zeta_w", "tilt_max", "tilt_rate_max",
+    "observer_l1", "observer_l2", "observer_l3",
+    "attitude_reference", *(f"eta_d[{i}]" for i in range(3)),
+    *(f"eta_d_dot[{i}]" for i in range(3)), *(f"eta_d_ddot[{i}]" for i in range(3)),
+)
+
+_DIFF_LOWPASS, _DIFF_OBSERVER = 0.0, 1.0
+
+
+# ---------------------------------------------------------------- scalar pieces
+@njit(cache=True)
+def _thrust_attitude(F0, F1, F2, psi):
+    """Eq. 4.4 on scalars: (u, phi_d, theta_d) realizing F = u R e3 at yaw psi."""
+    u = math.sqrt(F0 * F0 + F1 * F1 + F2 * F2)
+    if u <= 1e-12:
+        return 0.0, 0.0, 0.0
+    c, s = math.cos(psi), math.sin(psi)
+    x = min(max((s * F0 - c * F1) / u, -1.0), 1.0)
+    return u, math.asin(x), math.atan2(c * F0 + s * F1, F2)
 
 
 def force_to_thrust_attitude(F: np.ndarray, psi: float) -> tuple[float, float, float]:
@@ -174,72 +270,360 @@ def force_to_thrust_attitude(F: np.ndarray, psi: float) -> tuple[float, float, f
     Returns:
         (u, phi_d, theta_d). ``theta_d = atan2(.., F3)`` equals the printed arctan for F3 > 0.
     """
-    u = float(np.sqrt(F[0] ** 2 + F[1] ** 2 + F[2] ** 2))
-    c, s = np.cos(psi), np.sin(psi)
-    if u <= 1e-12:
-        return 0.0, 0.0, 0.0
-    phi = float(np.arcsin(np.clip((s * F[0] - c * F[1]) / u, -1.0, 1.0)))
-    theta = float(np.arctan2(c * F[0] + s * F[1], F[2]))
-    return u, phi, theta
+    u, phi, theta = _thrust_attitude(float(F[0]), float(F[1]), float(F[2]), float(psi))
+    return float(u), float(phi), float(theta)
 
 
-def _W_inv(eta: np.ndarray) -> np.ndarray:
-    """W(eta)^-1 of eq. 2.4 in closed form (eta_dot = W^-1 omega)."""
-    phi, theta = eta[0], eta[1]
-    cf, sf = np.cos(phi), np.sin(phi)
-    ct, tt = np.cos(theta), np.tan(theta)
-    return np.array([[1.0, sf * tt, cf * tt], [0.0, cf, -sf], [0.0, sf / ct, cf / ct]])
-
-
-def _sat(z: np.ndarray, c: float | None) -> tuple[np.ndarray, np.ndarray | float]:
-    """Smooth saturation s = c tanh(z/c) (identity for c None) and its slope ds/dz."""
-    if c is None:
+@njit(cache=True)
+def _sat(z, c):
+    """Smooth saturation s = c tanh(z/c) of one component and its slope ds/dz
+    (identity and 1 for c = inf)."""
+    if c == _INF:
         return z, 1.0
-    th = np.tanh(z / c)
+    th = math.tanh(z / c)
     return c * th, 1.0 - th * th
 
 
-def _sat_energy(z: np.ndarray, c: float | None) -> float:
-    """sum c^2 log cosh(z/c), whose gradient is the saturation s (|z|^2/2 for c None)."""
-    if c is None:
-        return 0.5 * float(z @ z)
-    x = np.abs(z) / c
-    return float(c * c * np.sum(x + np.log1p(np.exp(-2.0 * x)) - np.log(2.0)))
+@njit(cache=True)
+def _sat_energy(z, c):
+    """sum c^2 log cosh(z_i/c) of a 3-tuple, whose gradient is the saturation s
+    (|z|^2/2 for c = inf)."""
+    if c == _INF:
+        return 0.5 * dot3(z, z)
+    total = 0.0
+    for i in range(3):
+        x = abs(z[i]) / c
+        total += x + math.log1p(math.exp(-2.0 * x)) - _LOG2
+    return c * c * total
 
 
-def _box_project(x: np.ndarray, x_dot: np.ndarray, bound: float) -> np.ndarray:
-    """Zero the components of x_dot that push x outside [-bound, bound] at the boundary."""
-    out = (x >= bound) & (x_dot > 0.0) | (x <= -bound) & (x_dot < 0.0)
-    return np.where(out, 0.0, x_dot) if out.any() else x_dot
+@njit(cache=True)
+def _project_rate(x, x_dot, bound):
+    """x_dot, or 0 where it pushes x outside [-bound, bound] at the boundary."""
+    if (x >= bound and x_dot > 0.0) or (x <= -bound and x_dot < 0.0):
+        return 0.0
+    return x_dot
 
 
-def _yaw_of(R: np.ndarray) -> float:
-    """ZYX yaw psi [rad] of R_b^n (eq. 2.2)."""
-    return float(np.arctan2(R[1, 0], R[0, 0]))
+@njit(cache=True)
+def _force_component(g_e3, d_f_hat, a_d, s1, ds1, e_v, z2, k1, k2, a_hat, saturated):
+    """One component of F, eq. 4.16 (or its saturated form, module docstring)."""
+    if saturated:
+        return (g_e3 + d_f_hat - a_d + k1 * ds1 * e_v + s1 + k2 * z2) / a_hat
+    return (g_e3 + d_f_hat - a_d + (1.0 - k1 * k1) * s1 + (k1 + k2) * z2) / a_hat
 
 
-@dataclass(frozen=True)
-class _Outer:
-    z1: np.ndarray
-    z2: np.ndarray
-    F: np.ndarray
-    a_hat_dot: float
-    d_f_hat_dot: np.ndarray
-    u: float
-    phi_theta_d: np.ndarray  # raw commands (2,)
+# ------------------------------------------------------------------ outer loop
+@njit(cache=True)
+def _outer_errors(y, ref, p):
+    """(z1, s1, ds1, e_v, z2), 3-tuples: z1 = p - p_d (4.5), s1 its saturation (z1 when
+    off), e_v = v - v_d, z2 = e_v + k1 s1 (4.7)."""
+    k1, c = p[P_K1], p[P_Z1_MAX]
+    z1 = (y[STATE_P] - ref[REF_P], y[STATE_P + 1] - ref[REF_P + 1],
+          y[STATE_P + 2] - ref[REF_P + 2])
+    e_v = (y[STATE_V] - ref[REF_V], y[STATE_V + 1] - ref[REF_V + 1],
+           y[STATE_V + 2] - ref[REF_V + 2])
+    s0, d0 = _sat(z1[0], c)
+    s1_, d1 = _sat(z1[1], c)
+    s2, d2 = _sat(z1[2], c)
+    s1 = (s0, s1_, s2)
+    z2 = (e_v[0] + k1 * s0, e_v[1] + k1 * s1_, e_v[2] + k1 * s2)
+    return z1, s1, (d0, d1, d2), e_v, z2
 
 
-@dataclass(frozen=True)
-class _Inner:
-    z_eta: np.ndarray
-    z_omega: np.ndarray
-    tau: np.ndarray
-    J_v_hat_dot: np.ndarray
-    d_tau_hat_dot: np.ndarray
+@njit(cache=True)
+def _outer(xc, y, ref, p):
+    """The outer loop (Sec. 4.2.2) of one vehicle on row views.
+
+    Returns:
+        (z1, z2, F, a_hat_dot, d_f_hat_dot, u, phi_d, theta_d): the errors (4.5, 4.7), the
+        force F of eq. 4.16 [N] NED, the estimate rates (4.14 corrected, projected), and
+        thrust and raw roll/pitch command of eq. 4.4.
+    """
+    k1, k2, a_hat = p[P_K1], p[P_K2], xc[XC_A]
+    saturated = p[P_Z1_MAX] != _INF
+    z1, s1, ds1, e_v, z2 = _outer_errors(y, ref, p)
+    F0 = _force_component(0.0, xc[XC_DF], ref[REF_A], s1[0], ds1[0], e_v[0], z2[0],
+                          k1, k2, a_hat, saturated)
+    F1 = _force_component(0.0, xc[XC_DF + 1], ref[REF_A + 1], s1[1], ds1[1], e_v[1], z2[1],
+                          k1, k2, a_hat, saturated)
+    F2 = _force_component(GRAVITY, xc[XC_DF + 2], ref[REF_A + 2], s1[2], ds1[2], e_v[2],
+                          z2[2], k1, k2, a_hat, saturated)
+    F = (F0, F1, F2)
+    a_hat_dot = -p[P_LAMBDA] * dot3(z2, F)  # eq. 4.14 (corrected: estimate law)
+    k_df = p[P_K_DF]
+    d_f_hat_dot = (k_df * z2[0], k_df * z2[1], k_df * z2[2])  # eq. 4.14 (corrected)
+    if p[P_PROJECTION] != 0.0:  # keep a_min <= a_hat <= a_max, |d_f_hat_i| <= d_f_max
+        if (a_hat <= p[P_A_MIN] and a_hat_dot < 0.0) or (
+            a_hat >= p[P_A_MAX] and a_hat_dot > 0.0
+        ):
+            a_hat_dot = 0.0
+        b = p[P_D_F_MAX]
+        d_f_hat_dot = (_project_rate(xc[XC_DF], d_f_hat_dot[0], b),
+                       _project_rate(xc[XC_DF + 1], d_f_hat_dot[1], b),
+                       _project_rate(xc[XC_DF + 2], d_f_hat_dot[2], b))
+    psi = ref[REF_PSI] if p[P_YAW_DESIRED] != 0.0 else y[STATE_ETA + 2]
+    u, phi_d, theta_d = _thrust_attitude(F0, F1, F2, psi)  # eq. 4.4
+    return z1, z2, F, a_hat_dot, d_f_hat_dot, u, phi_d, theta_d
 
 
-class IOABSC(Controller):
+# -------------------------------------------------- attitude-command derivatives
+@njit(cache=True)
+def _differentiator(xc, p, u0, u1):
+    """The attitude-command differentiator of both channels at input (u0, u1) = (phi_d,
+    theta_d): (value, rate, accel, x3_dot), each a 2-tuple (x3_dot: the observer's third
+    state rate; 0 for the low-pass filter, which has none)."""
+    x10, x11 = xc[XC_FILT], xc[XC_FILT + 1]
+    x20, x21 = xc[XC_FILT + 2], xc[XC_FILT + 3]
+    if p[P_DIFF] == _DIFF_LOWPASS:
+        w2, two_zw, vmax, rmax = p[P_LP_W2], p[P_LP_TWO_ZW], p[P_TILT_MAX], p[P_TILT_RATE_MAX]
+        acc0 = lowpass_accel(x10, x20, u0, w2, two_zw, vmax, rmax)
+        acc1 = lowpass_accel(x11, x21, u1, w2, two_zw, vmax, rmax)
+        return (x10, x11), (x20, x21), (acc0, acc1), (0.0, 0.0)
+    l1, l2, l3 = p[P_OBS_L1], p[P_OBS_L2], p[P_OBS_L3]
+    r0, a0, j0 = observer_derivative(x10, x20, xc[XC_FILT + 4], u0, l1, l2, l3)
+    r1, a1, j1 = observer_derivative(x11, x21, xc[XC_FILT + 5], u1, l1, l2, l3)
+    return (x10, x11), (r0, r1), (a0, a1), (j0, j1)
+
+
+@njit(cache=True)
+def _attitude_reference(ref, p, value, rate, accel, phi_d, theta_d):
+    """(eta_d, eta_d_dot, eta_d_ddot), 3-tuples, as the inner loop tracks them: the
+    analytic reference of the row, or the differentiator's triple (the raw command as the
+    value with raw_attitude_error) with psi_d and its derivatives from the reference."""
+    if p[P_ATT_REF] != 0.0:
+        return ((p[P_ETA_D], p[P_ETA_D + 1], p[P_ETA_D + 2]),
+                (p[P_ETA_D_DOT], p[P_ETA_D_DOT + 1], p[P_ETA_D_DOT + 2]),
+                (p[P_ETA_D_DDOT], p[P_ETA_D_DDOT + 1], p[P_ETA_D_DDOT + 2]))
+    if p[P_RAW_ATT] != 0.0:
+        value = (phi_d, theta_d)
+    return ((value[0], value[1], ref[REF_PSI]), (rate[0], rate[1], ref[REF_PSI_DOT]),
+            (accel[0], accel[1], ref[REF_PSI_DDOT]))
+
+
+# ------------------------------------------------------------------ inner loop
+@njit(cache=True)
+def _attitude_errors(y, p, eta_d, eta_d_dot):
+    """z_eta (4.31, yaw wrapped), its saturation s_eta and slope ds_eta, sigma = eta_d_dot
+    - k_eta s_eta and z_omega = omega - W sigma (4.32), 3-tuples, and (cf, sf, ct, st)."""
+    k_eta, c = p[P_K_ETA], p[P_Z_ETA_MAX]
+    phi, theta = y[STATE_ETA], y[STATE_ETA + 1]
+    z_eta = (phi - eta_d[0], theta - eta_d[1], wrap(y[STATE_ETA + 2] - eta_d[2]))
+    s0, d0 = _sat(z_eta[0], c)
+    s1, d1 = _sat(z_eta[1], c)
+    s2, d2 = _sat(z_eta[2], c)
+    sigma = (eta_d_dot[0] - k_eta * s0, eta_d_dot[1] - k_eta * s1, eta_d_dot[2] - k_eta * s2)
+    cf, sf = math.cos(phi), math.sin(phi)
+    ct, st = math.cos(theta), math.sin(theta)
+    # W(eta) of eq. 2.4: [[1, 0, -st], [0, cf, sf ct], [0, -sf, cf ct]]
+    z_omega = (y[STATE_OMEGA] - (sigma[0] - st * sigma[2]),
+               y[STATE_OMEGA + 1] - (cf * sigma[1] + sf * ct * sigma[2]),
+               y[STATE_OMEGA + 2] - (-sf * sigma[1] + cf * ct * sigma[2]))
+    return z_eta, (s0, s1, s2), (d0, d1, d2), sigma, z_omega, (cf, sf, ct, st)
+
+
+@njit(cache=True)
+def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
+    """The inner loop (Sec. 4.3) of one vehicle: (tau (4.41), J_v_hat_dot (4.43 corrected),
+    d_tau_hat_dot (4.43 corrected, projected)), 3-, 6- and 3-tuples."""
+    k_eta, k_omega = p[P_K_ETA], p[P_K_OMEGA]
+    z_eta, s, ds, sigma, z, trig = _attitude_errors(y, p, eta_d, eta_d_dot)
+    cf, sf, ct, st = trig
+    w1, w2, w3 = y[STATE_OMEGA], y[STATE_OMEGA + 1], y[STATE_OMEGA + 2]
+    tt = math.tan(y[STATE_ETA + 1])
+    # W^-1 (eta_dot = W^-1 omega, eq. 4.3c): [[1, sf tt, cf tt], [0, cf, -sf], [0, sf/ct, cf/ct]]
+    wi01, wi02, wi21, wi22 = sf * tt, cf * tt, sf / ct, cf / ct
+    dphi = w1 + wi01 * w2 + wi02 * w3
+    dtheta = cf * w2 - sf * w3
+    # W_dot(eta, eta_dot): [[0, 0, -ct dth], [0, -sf dph, cf ct dph - sf st dth],
+    #                       [0, -cf dph, -sf ct dph - cf st dth]]
+    wd02 = -ct * dtheta
+    wd11, wd12 = -sf * dphi, cf * ct * dphi - sf * st * dtheta
+    wd21, wd22 = -cf * dphi, -sf * ct * dphi - cf * st * dtheta
+    Wd_sigma = (wd02 * sigma[2], wd11 * sigma[1] + wd12 * sigma[2],
+                wd21 * sigma[1] + wd22 * sigma[2])
+    if p[P_Z_ETA_MAX] == _INF:  # eq. 4.35
+        kk = k_eta * k_eta
+        x = (eta_d_ddot[0] + kk * z_eta[0], eta_d_ddot[1] + kk * z_eta[1],
+             eta_d_ddot[2] + kk * z_eta[2])
+        damp = (k_eta * z[0], k_eta * z[1], k_eta * z[2])
+    else:  # saturated attitude error (module docstring); = eq. 4.35 for small z_eta
+        kk = k_eta * k_eta
+        x = (eta_d_ddot[0] + kk * ds[0] * s[0], eta_d_ddot[1] + kk * ds[1] * s[1],
+             eta_d_ddot[2] + kk * ds[2] * s[2])
+        q = (ds[0] * (z[0] + wi01 * z[1] + wi02 * z[2]), ds[1] * (cf * z[1] - sf * z[2]),
+             ds[2] * (wi21 * z[1] + wi22 * z[2]))
+        damp = (k_eta * q[0] - k_eta * st * q[2], k_eta * cf * q[1] + k_eta * (sf * ct) * q[2],
+                k_eta * -sf * q[1] + k_eta * (cf * ct) * q[2])
+    W_x = (x[0] - st * x[2], cf * x[1] + sf * ct * x[2], -sf * x[1] + cf * ct * x[2])
+    b0 = Wd_sigma[0] + W_x[0] - damp[0]  # omega_bar_d, eq. 4.35
+    b1 = Wd_sigma[1] + W_x[1] - damp[1]
+    b2 = Wd_sigma[2] + W_x[2] - damp[2]
+    # Y = Phi(omega) + Psi(omega_bar_d), eq. 4.36 (controllers.regressors), J_v order
+    # [Jxx, Jyy, Jzz, Jxy, Jyz, Jzx]
+    Y0 = (b0, -w2 * w3, w2 * w3, -w1 * w3 + b1, w2 * w2 - w3 * w3, w1 * w2 + b2)
+    Y1 = (w1 * w3, b1, -w1 * w3, w2 * w3 + b0, -w1 * w2 + b2, w3 * w3 - w1 * w1)
+    Y2 = (-w1 * w2, w1 * w2, b2, w1 * w1 - w2 * w2, w1 * w3 + b1, -w2 * w3 + b0)
+    Jv = (xc[XC_JV], xc[XC_JV + 1], xc[XC_JV + 2], xc[XC_JV + 3], xc[XC_JV + 4],
+          xc[XC_JV + 5])
+    YJ0 = Y0[0] * Jv[0] + Y0[1] * Jv[1] + Y0[2] * Jv[2] + Y0[3] * Jv[3] + Y0[4] * Jv[4] \
+        + Y0[5] * Jv[5]
+    YJ1 = Y1[0] * Jv[0] + Y1[1] * Jv[1] + Y1[2] * Jv[2] + Y1[3] * Jv[3] + Y1[4] * Jv[4] \
+        + Y1[5] * Jv[5]
+    YJ2 = Y2[0] * Jv[0] + Y2[1] * Jv[1] + Y2[2] * Jv[2] + Y2[3] * Jv[3] + Y2[4] * Jv[4] \
+        + Y2[5] * Jv[5]
+    # W^-T s_eta
+    v0 = s[0]
+    v1 = wi01 * s[0] + cf * s[1] + wi21 * s[2]
+    v2 = wi02 * s[0] - sf * s[1] + wi22 * s[2]
+    tau = (-k_omega * z[0] - v0 + YJ0 - xc[XC_DT],  # eq. 4.41
+           -k_omega * z[1] - v1 + YJ1 - xc[XC_DT + 1],
+           -k_omega * z[2] - v2 + YJ2 - xc[XC_DT + 2])
+    g = P_GAMMA
+    J_v_hat_dot = (  # eq. 4.43 (corrected): -Gamma Y' z_omega
+        -p[g] * (Y0[0] * z[0] + Y1[0] * z[1] + Y2[0] * z[2]),
+        -p[g + 1] * (Y0[1] * z[0] + Y1[1] * z[1] + Y2[1] * z[2]),
+        -p[g + 2] * (Y0[2] * z[0] + Y1[2] * z[1] + Y2[2] * z[2]),
+        -p[g + 3] * (Y0[3] * z[0] + Y1[3] * z[1] + Y2[3] * z[2]),
+        -p[g + 4] * (Y0[4] * z[0] + Y1[4] * z[1] + Y2[4] * z[2]),
+        -p[g + 5] * (Y0[5] * z[0] + Y1[5] * z[1] + Y2[5] * z[2]),
+    )
+    d_tau_hat_dot = (p[P_UPSILON] * z[0], p[P_UPSILON + 1] * z[1], p[P_UPSILON + 2] * z[2])
+    if p[P_PROJECTION] != 0.0:  # |d_tau_hat_i| <= d_tau_max
+        b = p[P_D_TAU_MAX]
+        d_tau_hat_dot = (_project_rate(xc[XC_DT], d_tau_hat_dot[0], b),
+                         _project_rate(xc[XC_DT + 1], d_tau_hat_dot[1], b),
+                         _project_rate(xc[XC_DT + 2], d_tau_hat_dot[2], b))
+    return tau, J_v_hat_dot, d_tau_hat_dot
+
+
+# ------------------------------------------------------------ the law, batched
+@njit(cache=True)
+def _law(t, xc, y, ref, tr, p, cmd, xcd):
+    """IOABSC at one vehicle on row views: writes the command row ``cmd`` (u of eq. 4.4,
+    tau of eq. 4.41) and ``xcd`` = xc_dot (eqs. 4.14, 4.43 corrected, the differentiator).
+    ``tr`` is not read (the law is not an oracle)."""
+    _, _, _, a_hat_dot, d_f_hat_dot, u, phi_d, theta_d = _outer(xc, y, ref, p)
+    value, rate, accel, x3_dot = _differentiator(xc, p, phi_d, theta_d)
+    eta_d, eta_d_dot, eta_d_ddot = _attitude_reference(ref, p, value, rate, accel,
+                                                       phi_d, theta_d)
+    tau, J_v_hat_dot, d_tau_hat_dot = _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot)
+    cmd[CMD_U] = u
+    for i in range(3):
+        cmd[CMD_TAU + i] = tau[i]
+        xcd[XC_DF + i] = d_f_hat_dot[i]
+        xcd[XC_DT + i] = d_tau_hat_dot[i]
+    xcd[XC_A] = a_hat_dot
+    for i in range(6):
+        xcd[XC_JV + i] = J_v_hat_dot[i]
+    f = XC_FILT
+    xcd[f], xcd[f + 1] = rate[0], rate[1]  # x1_dot
+    xcd[f + 2], xcd[f + 3] = accel[0], accel[1]  # x2_dot
+    if p[P_DIFF] == _DIFF_LOWPASS:
+        xcd[f + 4] = 0.0  # projection count
+    else:
+        xcd[f + 4], xcd[f + 5] = x3_dot[0], x3_dot[1]
+        xcd[f + 6] = 0.0  # projection count
+
+
+@njit(cache=True)
+def _evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
+    """``BatchLaw.evaluate`` of IOABSC: ``_law`` at every active vehicle."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            _law(t, XC[k], Y[k], REF[k], TR[k], P[k], CMD[k], XCD[k])
+
+
+@njit(cache=True)
+def _project_one(xc, p):
+    """post_step of one vehicle: clamp a_hat to [a_min, a_max] and d_f_hat, d_tau_hat to
+    their boxes, counting the steps at which a bound was reached (last entry of xc)."""
+    if p[P_PROJECTION] == 0.0:
+        return
+    a_lo, a_hi, df_hi, dt_hi = p[P_A_MIN], p[P_A_MAX], p[P_D_F_MAX], p[P_D_TAU_MAX]
+    at_bound = xc[XC_A] <= a_lo or xc[XC_A] >= a_hi
+    for i in range(3):
+        at_bound = at_bound or abs(xc[XC_DF + i]) >= df_hi or abs(xc[XC_DT + i]) >= dt_hi
+    if not at_bound:
+        return
+    xc[XC_A] = min(max(xc[XC_A], a_lo), a_hi)
+    for i in range(3):
+        xc[XC_DF + i] = min(max(xc[XC_DF + i], -df_hi), df_hi)
+        xc[XC_DT + i] = min(max(xc[XC_DT + i], -dt_hi), dt_hi)
+    pc = XC_FILT + 4 if p[P_DIFF] == _DIFF_LOWPASS else XC_FILT + 6
+    xc[pc] += 1.0
+
+
+@njit(cache=True)
+def _project(t, XC, P, active):
+    """``BatchLaw.project`` of IOABSC (in place)."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            _project_one(XC[k], P[k])
+
+
+@njit(cache=True)
+def _lyapunov_outer(xc, y, ref, tr, p):
+    """V_2 of eq. 4.11 (saturated form with z1_max) with the true a and d_f."""
+    z1, _, _, _, z2 = _outer_errors(y, ref, p)
+    d_f_tilde = (tr[TRUTH_D_F] - xc[XC_DF], tr[TRUTH_D_F + 1] - xc[XC_DF + 1],
+                 tr[TRUTH_D_F + 2] - xc[XC_DF + 2])
+    a_tilde = 1.0 / tr[TRUTH_M] - xc[XC_A]
+    w = 0.5 / p[P_K_DF]
+    e_d = 0.0
+    for i in range(3):
+        e_d += (w * d_f_tilde[i]) * d_f_tilde[i]
+    return (_sat_energy(z1, p[P_Z1_MAX]) + 0.5 * dot3(z2, z2) + e_d
+            + 0.5 / p[P_LAMBDA] * (a_tilde * a_tilde))
+
+
+@njit(cache=True)
+def _lyapunov_inner(xc, y, ref, tr, p):
+    """V_omega,2 of eq. 4.39 (with Upsilon^-1, see errata; saturated form with z_eta_max)
+    with the true J and d_tau, on the attitude reference the inner loop tracks."""
+    _, _, _, _, _, _, phi_d, theta_d = _outer(xc, y, ref, p)
+    value, rate, accel, _ = _differentiator(xc, p, phi_d, theta_d)
+    eta_d, eta_d_dot, _ = _attitude_reference(ref, p, value, rate, accel, phi_d, theta_d)
+    z_eta, _, _, _, z, _ = _attitude_errors(y, p, eta_d, eta_d_dot)
+    j = TRUTH_J
+    zJ = (z[0] * tr[j] + z[1] * tr[j + 3] + z[2] * tr[j + 6],  # z_omega' J
+          z[0] * tr[j + 1] + z[1] * tr[j + 4] + z[2] * tr[j + 7],
+          z[0] * tr[j + 2] + z[1] * tr[j + 5] + z[2] * tr[j + 8])
+    # J_v of the true J (eq. 4.36 order; controllers.regressors.Jv_from_J)
+    J_v = (tr[j], tr[j + 4], tr[j + 8], tr[j + 1], tr[j + 5], tr[j + 6])
+    e_J = 0.0
+    for i in range(6):
+        d = J_v[i] - xc[XC_JV + i]
+        e_J += d * (d / p[P_GAMMA + i])
+    e_d = 0.0
+    for i in range(3):
+        d = tr[TRUTH_D_TAU + i] - xc[XC_DT + i]
+        e_d += d * (d / p[P_UPSILON + i])
+    return _sat_energy(z_eta, p[P_Z_ETA_MAX]) + 0.5 * dot3(zJ, z) + 0.5 * e_J + 0.5 * e_d
+
+
+@njit(cache=True)
+def _lyapunov(t, XC, Y, REF, TR, P, V, active):
+    """``BatchLaw.lyapunov`` of IOABSC: V = V_2 + V_omega,2 of every active vehicle."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            V[k] = (_lyapunov_outer(XC[k], Y[k], REF[k], TR[k], P[k])
+                    + _lyapunov_inner(XC[k], Y[k], REF[k], TR[k], P[k]))
+
+
+#: The batch kernels of IOABSC (``controllers.base.BatchLaw``).
+IOABSC_LAW = BatchLaw(evaluate=_evaluate, project=_project, lyapunov=_lyapunov)
+
+_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
+#: J_v index of each entry of the row-major (3, 3) J (eq. 4.36 order).
+_JV_OF_J = np.array([0, 3, 5, 3, 1, 4, 5, 4, 2])
+
+
+class IOABSC(KernelController):
     """Inner-outer loop adaptive backstepping of Ch. 4 (see the module docstring).
+
+    The K = 1 view of :data:`IOABSC_LAW`. Instances are read-only after construction
+    (the parameter row is built once); build a new one to change a gain.
 
     Args:
         m_nominal: nominal UAM-V mass [kg] (the simulator passes the total mass).
@@ -251,6 +635,7 @@ class IOABSC(Controller):
             (10/m_nominal), ``d_f_max`` (5 m/s^2), ``d_tau_max`` (2 N m), ``tilt_max``
             (0.6 rad), ``tilt_rate_max`` (3 rad/s), ``z1_max`` (1 m), ``z_eta_max``
             (0.5 rad) (None disables a bound), ``yaw_in_eq44`` ("measured"),
+            ``differentiator`` ("lowpass" or "observer"),
             ``thesis_exact`` (False; True: every robustness option off unless given),
             ``attitude_reference`` (None or ``t -> (eta_d, eta_d_dot, eta_d_ddot)``).
 
@@ -364,18 +749,76 @@ class IOABSC(Controller):
                 f"ioabsc: option 'differentiator' must be 'lowpass' or 'observer', "
                 f"got {self.differentiator!r}"
             )
-        self._filt = slice(_FILT0, _FILT0 + self.filter.n_states)
-        self._pc = _FILT0 + self.filter.n_states
+        self._filt = slice(XC_FILT, XC_FILT + self.filter.n_states)
+        self._pc = XC_FILT + self.filter.n_states
         self.n_xc = self._pc + 1
         self.projection_count = 0
-        self._cache = None
+        self._params = self._build_params()
+
+    # ------------------------------------------------------------ parameter row
+    def _build_params(self) -> np.ndarray:
+        def off(x):
+            return math.inf if x is None else float(x)
+
+        p = np.full(P_SIZE, np.nan)
+        p[P_K1], p[P_K2], p[P_LAMBDA] = self.k1, self.k2, self.lam
+        p[P_K_DF], p[P_K_ETA], p[P_K_OMEGA] = self.k_df, self.k_eta, self.k_omega
+        p[P_GAMMA : P_GAMMA + 6] = self.Gamma
+        p[P_UPSILON : P_UPSILON + 3] = self.Upsilon
+        p[P_M_NOM] = self.m_nominal
+        p[P_J_NOM : P_J_NOM + 9] = self.J_nominal.reshape(9)
+        p[P_M_HAT0_FACTOR], p[P_J_HAT0_FACTOR] = self.m_hat0_factor, self.J_hat0_factor
+        p[P_PROJECTION] = float(self.projection)
+        p[P_A_MIN], p[P_A_MAX] = self.a_min, off(self.a_max)
+        p[P_D_F_MAX], p[P_D_TAU_MAX] = off(self.d_f_max), off(self.d_tau_max)
+        p[P_Z1_MAX], p[P_Z_ETA_MAX] = off(self.z1_max), off(self.z_eta_max)
+        p[P_YAW_DESIRED] = float(self.yaw_in_eq44 == "desired")
+        p[P_RAW_ATT] = float(self.raw_attitude_error)
+        p[P_THESIS_EXACT] = float(self.thesis_exact)
+        p[P_BANDWIDTH] = self.filter.bandwidth_rad_s
+        if self.differentiator == "lowpass":
+            p[P_DIFF] = _DIFF_LOWPASS
+            p[P_DAMPING] = self.filter.damping
+            p[P_LP_W2 : P_TILT_RATE_MAX + 1] = self.filter.kernel_params
+        else:
+            p[P_DIFF] = _DIFF_OBSERVER
+            p[P_OBS_L1 : P_OBS_L3 + 1] = self.filter.kernel_params
+        p[P_ATT_REF] = float(self.attitude_reference is not None)
+        return p
+
+    def batch_law(self) -> BatchLaw:
+        return IOABSC_LAW
+
+    def params(self) -> np.ndarray:
+        """The parameter row (P_SIZE,) (layout: the ``P_*`` constants, ``PARAM_NAMES``);
+        with ``attitude_reference`` its eta_d columns are NaN: see ``params_at``."""
+        return self._params.copy()
+
+    def params_at(self, t: float) -> np.ndarray:
+        """The parameter row at time t: ``params()`` with the analytic attitude reference
+        (eta_d, eta_d_dot, eta_d_ddot)(t) in its columns, if the option is set."""
+        p = self._params.copy()
+        if self.attitude_reference is not None:
+            eta_d, eta_d_dot, eta_d_ddot = self.attitude_reference(t)
+            p[P_ETA_D : P_ETA_D + 3] = eta_d
+            p[P_ETA_D_DOT : P_ETA_D_DOT + 3] = eta_d_dot
+            p[P_ETA_D_DDOT : P_ETA_D_DDOT + 3] = eta_d_ddot
+        return p
+
+    def batch_key(self) -> tuple:
+        return (*super().batch_key(), self.differentiator, self.attitude_reference is not None)
+
+    def _rows_at(self, t, xc, y, r, truth):
+        XC, Y, REF, TR, _ = self._rows(xc, y, r, truth)
+        return XC, Y, REF, TR, self.params_at(float(t)).reshape(1, -1)
 
     # ------------------------------------------------------------------ state
     def x0(self) -> np.ndarray:
         """a_hat(0) = 1/(0.7 m), J_v_hat(0) = 0.6 J_v, d_hat = 0, filter at rest (Sec. 4.4)."""
         xc = np.zeros(self.n_xc)
-        xc[_A] = 1.0 / (self.m_hat0_factor * self.m_nominal)
-        xc[_JV] = self.J_hat0_factor * Jv_from_J(0.5 * (self.J_nominal + self.J_nominal.T))
+        xc[XC_A] = 1.0 / (self.m_hat0_factor * self.m_nominal)
+        xc[XC_JV : XC_JV + 6] = self.J_hat0_factor * Jv_from_J(
+            0.5 * (self.J_nominal + self.J_nominal.T))
         xc[self._filt] = self.filter.x0()
         return xc
 
@@ -387,184 +830,86 @@ class IOABSC(Controller):
         acceleration outputs with gains 3 w and 3 w^2 (peaking).
         """
         xc = self.x0()
-        xc[self._filt] = self.filter.x0(self._outer(xc, y, r).phi_theta_d)
+        XC, Y, REF, _, P = self._rows_at(t, xc, y, r, None)
+        phi_d, theta_d = _outer(XC[0], Y[0], REF[0], P[0])[6:8]
+        xc[self._filt] = self.filter.x0(np.array([phi_d, theta_d]))
         return xc
 
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
         """a_hat [1/kg], m_hat [kg], d_f_hat [m/s^2] NED, J_v_hat, J_hat (3,3), d_tau_hat [N m],
         phi_theta_d / phi_theta_d_dot (filtered roll/pitch command [rad], [rad/s]),
-        projection_count."""
+        projection_count.
+
+        ``xc`` is (n_xc,) or (N, n_xc); every entry then has the leading axis N.
+        """
+        xc = np.asarray(xc, dtype=float)
+        if xc.shape[-1] != self.n_xc:
+            raise ConfigError(
+                f"ioabsc.estimates: xc must be (n_xc,) or (N, n_xc) with n_xc = {self.n_xc}, "
+                f"got shape {xc.shape}")
+        a_hat = xc[..., XC_A]
+        with np.errstate(divide="ignore"):
+            m_hat = np.where(a_hat != 0, 1.0 / np.where(a_hat != 0, a_hat, 1.0), np.inf)
+        J_v_hat = xc[..., XC_JV : XC_JV + 6].copy()
+        if xc.ndim == 1:
+            J_hat = J_from_Jv(J_v_hat)
+        else:  # J_from_Jv of every row
+            J_hat = J_v_hat[..., _JV_OF_J].reshape(*xc.shape[:-1], 3, 3)
         return {
-            "a_hat": np.float64(xc[_A]),
-            "m_hat": np.float64(1.0 / xc[_A]) if xc[_A] != 0 else np.float64(np.inf),
-            "d_f_hat": xc[_DF].copy(),
-            "J_v_hat": xc[_JV].copy(),
-            "J_hat": J_from_Jv(xc[_JV]),
-            "d_tau_hat": xc[_DT].copy(),
-            "phi_theta_d": xc[_FILT0 : _FILT0 + 2].copy(),
-            "phi_theta_d_dot": xc[_FILT0 + 2 : _FILT0 + 4].copy(),
-            "projection_count": np.float64(xc[self._pc]),
+            "a_hat": np.float64(a_hat) if xc.ndim == 1 else a_hat.copy(),
+            "m_hat": np.float64(m_hat) if xc.ndim == 1 else m_hat,
+            "d_f_hat": xc[..., XC_DF : XC_DF + 3].copy(),
+            "J_v_hat": J_v_hat,
+            "J_hat": J_hat,
+            "d_tau_hat": xc[..., XC_DT : XC_DT + 3].copy(),
+            "phi_theta_d": xc[..., XC_FILT : XC_FILT + 2].copy(),
+            "phi_theta_d_dot": xc[..., XC_FILT + 2 : XC_FILT + 4].copy(),
+            "projection_count": (np.float64(xc[self._pc]) if xc.ndim == 1
+                                 else xc[..., self._pc].copy()),
         }
 
-    # ------------------------------------------------------------ outer loop
-    def _outer(self, xc: np.ndarray, y: VehicleState, r: Reference) -> _Outer:
-        k1, k2 = self.k1, self.k2
-        a_hat = xc[_A]
-        d_f_hat = xc[_DF]
-        z1 = y.p - r.p  # eq. 4.5
-        if self.z1_max is None:
-            z2 = y.v - r.v + k1 * z1  # eq. 4.7
-            F = (GRAVITY * _E3 + d_f_hat - r.a + (1.0 - k1 * k1) * z1 + (k1 + k2) * z2) / a_hat
-        else:  # saturated position error (module docstring); = eq. 4.16 for small z1
-            s1, ds1 = _sat(z1, self.z1_max)
-            e_v = y.v - r.v
-            z2 = e_v + k1 * s1
-            F = (GRAVITY * _E3 + d_f_hat - r.a + k1 * ds1 * e_v + s1 + k2 * z2) / a_hat
-        a_hat_dot = -self.lam * float(z2 @ F)  # eq. 4.14 (corrected: estimate law)
-        if self.projection:  # keep a_min <= a_hat (<= a_max)
-            if (a_hat <= self.a_min and a_hat_dot < 0.0) or (
-                self.a_max is not None and a_hat >= self.a_max and a_hat_dot > 0.0
-            ):
-                a_hat_dot = 0.0
-        d_f_hat_dot = self.k_df * z2  # eq. 4.14 (corrected: estimate law)
-        if self.projection and self.d_f_max is not None:
-            d_f_hat_dot = _box_project(d_f_hat, d_f_hat_dot, self.d_f_max)
-        psi = r.psi if self.yaw_in_eq44 == "desired" else _yaw_of(y.R)
-        u, phi_d, theta_d = force_to_thrust_attitude(F, psi)  # eq. 4.4
-        return _Outer(z1, z2, F, a_hat_dot, d_f_hat_dot, u, np.array([phi_d, theta_d]))
+    # --------------------------------------------------------------- interface
+    def evaluate(self, t, xc, y, r, truth=None) -> tuple[np.ndarray, Command]:
+        """(xc_dot (n_xc,), Command): thrust u = |F| [N] (eq. 4.4), torque tau (eq. 4.41)
+        [N m] FRD, and the adaptive laws 4.14, 4.43 (corrected) and the differentiator ODE."""
+        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
+        CMD = np.empty((1, CMD_SIZE))
+        XCD = np.empty_like(XC)
+        _evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, _ACTIVE_ONE)
+        return XCD[0], command_from_row(CMD[0])
 
     def force_command(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference) -> np.ndarray:
         """The outer-loop force F = u R e3 of eq. 4.16 [N], NED (for a perfect inner loop)."""
-        return self._outer(xc, y, r).F
-
-    # ------------------------------------------------------------ inner loop
-    def _attitude_reference(self, t, xc, r, outer: _Outer):
-        """(eta_d, eta_d_dot, eta_d_ddot), each (3,), as used by the inner loop."""
-        if self.attitude_reference is not None:
-            eta_d, eta_d_dot, eta_d_ddot = self.attitude_reference(t)
-            return (np.asarray(eta_d, float), np.asarray(eta_d_dot, float),
-                    np.asarray(eta_d_ddot, float))
-        val, rate, acc = self.filter.outputs(xc[self._filt], outer.phi_theta_d)
-        if self.raw_attitude_error:
-            val = outer.phi_theta_d
-        eta_d = np.array([val[0], val[1], r.psi])
-        eta_d_dot = np.array([rate[0], rate[1], r.psi_dot])
-        eta_d_ddot = np.array([acc[0], acc[1], r.psi_ddot])
-        return eta_d, eta_d_dot, eta_d_ddot
-
-    def _errors(self, y: VehicleState, eta_d: np.ndarray, eta_d_dot: np.ndarray):
-        eta = euler_zyx_from_R(y.R)
-        z_eta = eta - eta_d  # eq. 4.31
-        z_eta[2] = wrap_angle(z_eta[2])
-        s_eta, ds_eta = _sat(z_eta, self.z_eta_max)  # s_eta = z_eta without saturation
-        W = W_of_eta(eta)
-        sigma = eta_d_dot - self.k_eta * s_eta
-        z_omega = y.omega - W @ sigma  # eq. 4.32
-        return eta, W, z_eta, s_eta, ds_eta, sigma, z_omega
-
-    def _inner(self, t, xc, y: VehicleState, r: Reference, outer: _Outer) -> _Inner:
-        k_eta = self.k_eta
-        eta_d, eta_d_dot, eta_d_ddot = self._attitude_reference(t, xc, r, outer)
-        eta, W, z_eta, s_eta, ds_eta, sigma, z_omega = self._errors(y, eta_d, eta_d_dot)
-        W_inv = _W_inv(eta)
-        eta_dot = W_inv @ y.omega  # eq. 4.3c
-        W_dot = W_dot_of_eta(eta, eta_dot)
-        if self.z_eta_max is None:  # eq. 4.35
-            omega_bar_d = (W_dot @ sigma + W @ (eta_d_ddot + k_eta * k_eta * z_eta)
-                           - k_eta * z_omega)
-        else:  # saturated attitude error (module docstring); = eq. 4.35 for small z_eta
-            omega_bar_d = (W_dot @ sigma + W @ (eta_d_ddot + k_eta * k_eta * ds_eta * s_eta)
-                           - k_eta * W @ (ds_eta * (W_inv @ z_omega)))
-        Y = Phi(y.omega) + Psi(omega_bar_d)  # eq. 4.36
-        W_inv_T_z = W_inv.T @ s_eta
-        tau = -self.k_omega * z_omega - W_inv_T_z + Y @ xc[_JV] - xc[_DT]  # eq. 4.41
-        J_v_hat_dot = -self.Gamma * (Y.T @ z_omega)  # eq. 4.43 (corrected)
-        d_tau_hat_dot = self.Upsilon * z_omega  # eq. 4.43 (corrected)
-        if self.projection and self.d_tau_max is not None:
-            d_tau_hat_dot = _box_project(xc[_DT], d_tau_hat_dot, self.d_tau_max)
-        return _Inner(z_eta, z_omega, tau, J_v_hat_dot, d_tau_hat_dot)
-
-    # --------------------------------------------------------------- interface
-    def _loops(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference):
-        """(outer, inner) terms; the last evaluation is reused when ``output`` and
-        ``derivative`` are called with the same (t, xc, y, r) (same objects, same xc values)."""
-        c = self._cache
-        if c is not None and c[0] == t and c[1] is y and c[2] is r and np.array_equal(c[3], xc):
-            return c[4], c[5]
-        outer = self._outer(xc, y, r)
-        inner = self._inner(t, xc, y, r, outer)
-        self._cache = (t, y, r, np.array(xc, dtype=float), outer, inner)
-        return outer, inner
-
-    def output(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
-               truth: Truth | None = None) -> Command:
-        """Thrust u = |F| [N] (eq. 4.4) and torque tau (eq. 4.41) [N m], FRD."""
-        outer, inner = self._loops(t, xc, y, r)
-        return Command(u=outer.u, tau_frd=inner.tau.copy())
-
-    def derivative(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
-                   truth: Truth | None = None) -> np.ndarray:
-        """xc_dot: adaptive laws 4.14 and 4.43 (corrected) and the differentiator ODE."""
-        outer, inner = self._loops(t, xc, y, r)
-        xc_dot = np.zeros(self.n_xc)
-        xc_dot[_A] = outer.a_hat_dot
-        xc_dot[_DF] = outer.d_f_hat_dot
-        xc_dot[_JV] = inner.J_v_hat_dot
-        xc_dot[_DT] = inner.d_tau_hat_dot
-        xc_dot[self._filt] = self.filter.derivative(xc[self._filt], outer.phi_theta_d)
-        return xc_dot
+        XC, Y, REF, _, P = self._rows_at(t, xc, y, r, None)
+        return np.array(_outer(XC[0], Y[0], REF[0], P[0])[2])
 
     def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
         """Projection: clamp a_hat to [a_min, a_max] and d_f_hat, d_tau_hat to their boxes
-        after the step; counts the steps at which a bound was reached."""
-        if not self.projection:
-            return xc
-        a_hi = np.inf if self.a_max is None else self.a_max
-        df_hi = np.inf if self.d_f_max is None else self.d_f_max
-        dt_hi = np.inf if self.d_tau_max is None else self.d_tau_max
-        at_bound = (
-            xc[_A] <= self.a_min
-            or xc[_A] >= a_hi
-            or np.any(np.abs(xc[_DF]) >= df_hi)
-            or np.any(np.abs(xc[_DT]) >= dt_hi)
-        )
-        if not at_bound:
-            return xc
-        xc = xc.copy()
-        xc[_A] = min(max(xc[_A], self.a_min), a_hi)
-        xc[_DF] = np.clip(xc[_DF], -df_hi, df_hi)
-        xc[_DT] = np.clip(xc[_DT], -dt_hi, dt_hi)
-        xc[self._pc] += 1.0
-        self.projection_count += 1
-        return xc
+        after the step; counts the steps at which a bound was reached (last entry of xc
+        and the attribute ``projection_count``)."""
+        out = super().post_step(t, xc)
+        if out[self._pc] != xc[self._pc]:
+            self.projection_count += 1
+        return out
 
     # --------------------------------------------------------------- Lyapunov
     def lyapunov_outer(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
                        truth: Truth) -> float:
         """V_2 of eq. 4.11 with the true a and d_f."""
-        z1 = y.p - r.p
-        s1, _ = _sat(z1, self.z1_max)
-        z2 = y.v - r.v + self.k1 * s1
-        d_f_tilde = np.asarray(truth.d_f) - xc[_DF]
-        a_tilde = truth.a - xc[_A]
-        return float(_sat_energy(z1, self.z1_max) + 0.5 * z2 @ z2
-                     + 0.5 / self.k_df * d_f_tilde @ d_f_tilde + 0.5 / self.lam * a_tilde**2)
+        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
+        return float(_lyapunov_outer(XC[0], Y[0], REF[0], TR[0], P[0]))
 
     def lyapunov_inner(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
                        truth: Truth) -> float:
         """V_omega,2 of eq. 4.39 (with Upsilon^-1, see errata) with the true J and d_tau."""
-        outer = self._outer(xc, y, r)
-        eta_d, eta_d_dot, _ = self._attitude_reference(t, xc, r, outer)
-        _, _, z_eta, _, _, _, z_omega = self._errors(y, eta_d, eta_d_dot)
-        J_v_tilde = Jv_from_J(truth.J) - xc[_JV]
-        d_tau_tilde = np.asarray(truth.d_tau) - xc[_DT]
-        return float(_sat_energy(z_eta, self.z_eta_max)
-                     + 0.5 * z_omega @ np.asarray(truth.J) @ z_omega
-                     + 0.5 * J_v_tilde @ (J_v_tilde / self.Gamma)
-                     + 0.5 * d_tau_tilde @ (d_tau_tilde / self.Upsilon))
+        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
+        return float(_lyapunov_inner(XC[0], Y[0], REF[0], TR[0], P[0]))
 
     def lyapunov(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
                  truth: Truth) -> float:
         """V_2 + V_omega,2. Each part is proven non-increasing under its own loop's
         assumption (perfect inner loop / exact attitude-reference derivatives), not the sum."""
-        return self.lyapunov_outer(t, xc, y, r, truth) + self.lyapunov_inner(t, xc, y, r, truth)
+        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
+        V = np.empty(1)
+        _lyapunov(float(t), XC, Y, REF, TR, P, V, _ACTIVE_ONE)
+        return float(V[0])
