@@ -151,7 +151,7 @@ from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
 from controllers.observer_differentiator import ObserverDifferentiator, observer_derivative
 from controllers.regressors import J_from_Jv, Jv_from_J
-from uam_pin.errors import ConfigError
+from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
 from uam_pin.rotations import dot3, wrap
 from uam_pin.types import (
@@ -844,7 +844,7 @@ class IOABSC(KernelController):
         """
         xc = np.asarray(xc, dtype=float)
         if xc.shape[-1] != self.n_xc:
-            raise ConfigError(
+            raise InputError(
                 f"ioabsc.estimates: xc must be (n_xc,) or (N, n_xc) with n_xc = {self.n_xc}, "
                 f"got shape {xc.shape}")
         a_hat = xc[..., XC_A]
