@@ -37,7 +37,8 @@ Inner loop (Sec. 4.3), re-derived from V_omega,2 of eq. 4.39::
                 + d_tau_tilde' Upsilon^-1 d_tau_tilde/2
     V_omega,2_dot = -k_eta |z_eta|^2 - k_omega |z_omega|^2   (exact eta_d derivatives)
 
-The yaw error is wrapped to (-pi, pi]. J_v = [Jxx, Jyy, Jzz, Jxy, Jyz, Jzx] (eq. 4.36).
+The yaw error is wrapped to [-pi, pi) (``uam_pin.rotations.wrap``).
+J_v = [Jxx, Jyy, Jzz, Jxy, Jyz, Jzx] (eq. 4.36).
 
 Attitude-command derivatives (Sec. 4.3: "numerical derivatives ... low-pass filter").
 phi_d and theta_d are algebraic functions of the state; their derivatives are taken
@@ -137,6 +138,30 @@ The analytic ``attitude_reference`` option is a Python callable of t; the view w
 its value at t into the columns ``P_ETA_D``.. of the row before each call (flag
 ``P_ATT_REF``), so those columns are time-varying parameters: an engine that batches
 such an instance must refresh them (``params_at(t)``) at every evaluation.
+
+eta is read from the state row (``uam_pin.types.STATE_ETA``), which does not check for
+gimbal lock: at theta = +-pi/2 the law gives non-finite values (a divergence the
+simulator records) instead of the ``ConventionError`` of ``euler_zyx_from_R``.
+
+Parameter row (``params()``, (P_SIZE,) = (57,) float64; ``PARAM_NAMES`` names every
+column)::
+
+     0- 5  k1, k2, lambda, k_df, k_eta, k_omega          Table 4.3
+     6-11  Gamma (6)            12-14  Upsilon (3)
+       15  m_nominal [kg]       16-24  J_nominal (3, 3) row-major [kg m^2]
+    25-26  m_hat0_factor, J_hat0_factor   (15-26: the inputs of x0, not read by the law)
+    27-31  projection (0/1), a_min, a_max [1/kg], d_f_max [m/s^2], d_tau_max [N m]
+    32-33  z1_max [m], z_eta_max [rad]
+    34-36  yaw_in_eq44 == "desired" (0/1), raw_attitude_error (0/1), thesis_exact (0/1)
+    37-39  differentiator (0 lowpass, 1 observer), filter_bandwidth [rad/s], damping
+    40-43  low-pass: omega_n^2, 2 zeta omega_n, tilt_max [rad], tilt_rate_max [rad/s]
+    44-46  observer: l1, l2, l3 = 3 w, 3 w^2, w^3
+       47  attitude_reference given (0/1)
+    48-56  eta_d (3), eta_d_dot (3), eta_d_ddot (3) at t (``params_at``)
+
+A bound that is off (None) is ``inf``; the columns of the other differentiator, the
+damping of the observer and the eta_d columns without ``attitude_reference`` are NaN.
+``thesis_exact`` is informative: what it implies is already in the bounds and flags.
 """
 
 from __future__ import annotations

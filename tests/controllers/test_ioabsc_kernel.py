@@ -226,6 +226,22 @@ def test_batch_of_five_gain_sets_equals_five_single_calls(differentiator):
 
 def test_parameter_row_layout():
     assert len(PARAM_NAMES) == P_SIZE == len(set(PARAM_NAMES))
+    import controllers.ioabsc as mod
+
+    first = {"P_GAMMA": "Gamma[0]", "P_UPSILON": "Upsilon[0]", "P_M_NOM": "m_nominal",
+             "P_J_NOM": "J_nominal[0,0]", "P_J_HAT0_FACTOR": "J_hat0_factor",
+             "P_YAW_DESIRED": "yaw_desired",
+             "P_RAW_ATT": "raw_attitude_error", "P_DIFF": "differentiator",
+             "P_BANDWIDTH": "filter_bandwidth", "P_DAMPING": "filter_damping",
+             "P_LP_W2": "lowpass_w2", "P_LP_TWO_ZW": "lowpass_two_zeta_w",
+             "P_OBS_L1": "observer_l1", "P_OBS_L2": "observer_l2", "P_OBS_L3": "observer_l3",
+             "P_ATT_REF": "attitude_reference", "P_ETA_D": "eta_d[0]",
+             "P_ETA_D_DOT": "eta_d_dot[0]", "P_ETA_D_DDOT": "eta_d_ddot[0]"}
+    constants = [k for k in vars(mod) if k.startswith("P_") and k != "P_SIZE"]
+    assert len(constants) == 36
+    for k in constants:  # every P_* constant is the column of its name
+        name = first.get(k, k[2:].lower())
+        assert PARAM_NAMES[getattr(mod, k)] == name, k
     c = IOABSC(M_NOM, J_NOM, gains={"k1": 1.25})
     p = c.params()
     assert p.shape == (P_SIZE,) and p.dtype == np.float64
