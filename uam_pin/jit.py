@@ -1,26 +1,90 @@
 """``njit``: numba's ahead-of-use compiler with an on-disk cache, or the plain function.
 
 Hot numerical kernels (control laws, small-matrix algebra) are written once, as
-plain Python on NumPy arrays and scalars, and decorated with ``@njit(cache=True)``.
-With numba installed they are compiled on first use and cached on disk (in
-``__pycache__`` next to the source, or ``NUMBA_CACHE_DIR``); without numba, or with
-the environment variable ``UAM_NO_JIT=1``, the very same function runs in Python
-(slower, same results to rounding). There is no second implementation.
+plain Python on scalars, tuples and NumPy arrays, and decorated with
+``@njit(cache=True)``. With numba installed they are compiled on first use and
+cached on disk; without numba, or with the environment variable ``UAM_NO_JIT=1``,
+the very same function runs in Python (the kernel rules of DESIGN.md make both
+give the same bits). There is no second implementation.
+
+The cache is keyed by the source of every module of the project that has
+kernels. Numba checks only the timestamp of the file that defines a function, so
+a kernel whose helper in another file changed would silently keep the old
+compiled helper. Here the cache lives in ``<base>/<hash>``, where ``<hash>``
+covers all kernel sources and numba's version: any edit compiles afresh. The
+base is ``$NUMBA_CACHE_DIR`` if set, else ``$XDG_CACHE_HOME/uam-pin/numba`` (by
+default ``~/.cache/uam-pin/numba``); older hash folders beyond the newest few
+are removed.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
+import shutil
+from pathlib import Path
 
-__all__ = ["njit", "JIT_ENABLED"]
+__all__ = ["njit", "JIT_ENABLED", "kernel_cache_dir", "kernel_source_hash"]
 
 JIT_ENABLED = os.environ.get("UAM_NO_JIT", "") not in ("1", "true", "yes")
 
+#: The packages whose modules may hold kernels (siblings of this package's folder).
+_PACKAGES = ("uam_pin", "controllers", "sim")
+#: How many cache folders of earlier sources to keep.
+_KEEP = 8
+
 if JIT_ENABLED:
     try:
+        import numba
         from numba import njit as _numba_njit
     except ImportError:  # numba is optional
         JIT_ENABLED = False
+
+
+def kernel_source_hash(root: Path | None = None, version: str = "") -> str:
+    """A hash of every project module under ``root`` that holds kernels (mentions njit)."""
+    root = Path(__file__).resolve().parent.parent if root is None else Path(root)
+    digest = hashlib.sha256(version.encode())
+    for package in _PACKAGES:
+        for path in sorted((root / package).rglob("*.py")):
+            data = path.read_bytes()
+            if b"njit" in data:
+                digest.update(path.relative_to(root).as_posix().encode())
+                digest.update(data)
+    return digest.hexdigest()[:16]
+
+
+def kernel_cache_dir() -> Path | None:
+    """The folder of the compiled kernels of these sources (None without numba)."""
+    if not JIT_ENABLED:
+        return None
+    base = os.environ.get("NUMBA_CACHE_DIR")
+    if base:
+        base = Path(base)
+    else:
+        xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+        base = Path(xdg) / "uam-pin" / "numba"
+    return base / kernel_source_hash(version=numba.__version__)
+
+
+def _use_cache_dir() -> None:
+    path = kernel_cache_dir()
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+        os.utime(path)  # the newest folders are kept
+        older = sorted(
+            (p for p in path.parent.iterdir() if p.is_dir() and p != path),
+            key=lambda p: p.stat().st_mtime,
+        )
+        for stale in older[: max(0, len(older) - (_KEEP - 1))]:
+            shutil.rmtree(stale, ignore_errors=True)
+    except OSError:  # a read-only home: numba then caches next to the sources, if it can
+        return
+    numba.config.CACHE_DIR = str(path)
+
+
+if JIT_ENABLED:
+    _use_cache_dir()
 
 
 def njit(*args, **kwargs):
