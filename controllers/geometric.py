@@ -68,8 +68,21 @@ Measured (tests): from the thesis start p(0) = [-2, 2, 0] at rest, the figure-8 
 tracked to ~4e-6 m after 10 s (1 kHz zero-order hold), with peak thrust 27 N
 (m = 1.8 kg) and peak torques (0.94, 0.85, 0.27) N m.
 
-Gains may be scalars or 3-vectors (diagonal gains); ``gains={"k_x": 20.0}``
-overrides one. Unknown, non-finite or non-positive gains raise ``ConfigError``.
+``k_x``, ``k_v`` and ``e_x_max`` are scalars; ``k_R`` and ``k_Omega`` are 3-vectors
+(diagonal gains; a scalar broadcasts). ``gains={"k_x": 20.0}`` overrides one. Unknown,
+non-finite or non-positive gains raise ``ConfigError``.
+
+The law is written once, as the compiled per-vehicle kernel :func:`_law` on scalars
+and 3-tuples (``math.tanh`` per component, no NumPy on arrays, so the compiled and
+the plain-Python kernel give the same bits), and :func:`evaluate` runs it over a
+batch of K vehicles (``controllers.base.BatchLaw``). ``GeometricController`` is the
+single-vehicle view (K = 1) over these kernels; ``compute`` returns every term of
+the same ``_law``.
+
+Parameter row (``params()``, float64, ``GEO_P_*`` columns): m [kg], g [m/s^2],
+J (9, row-major) [kg m^2], k_x (3), k_v (3), k_R (3), k_Omega (3), e_x_max (3) [m],
+then the flags ``derivatives == "model"`` and ``yaw == "projection"`` (1.0 / 0.0);
+``GEO_P_SIZE`` = 28 columns.
 """
 
 from __future__ import annotations
@@ -79,62 +92,163 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import Controller
+from controllers.base import BatchLaw, KernelController
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
-from uam_pin.rotations import cross, dot3, vee
-from uam_pin.types import Command, Reference, Truth, VehicleState
+from uam_pin.rotations import cross3, dot3
+from uam_pin.types import (
+    CMD_SIZE,
+    CMD_TAU,
+    CMD_U,
+    REF_A,
+    REF_J,
+    REF_P,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    REF_S,
+    REF_V,
+    STATE_OMEGA,
+    STATE_P,
+    STATE_R,
+    STATE_V,
+    Reference,
+    VehicleState,
+    reference_row,
+    state_row,
+)
 
-__all__ = ["GeometricController", "GeometricTerms", "attitude_error", "GRAVITY"]
+__all__ = [
+    "GeometricController",
+    "GeometricTerms",
+    "attitude_error",
+    "GRAVITY",
+    "GEO_P_M",
+    "GEO_P_G",
+    "GEO_P_J",
+    "GEO_P_K_X",
+    "GEO_P_K_V",
+    "GEO_P_K_R",
+    "GEO_P_K_OMEGA",
+    "GEO_P_E_X_MAX",
+    "GEO_P_MODEL",
+    "GEO_P_PROJECTION",
+    "GEO_P_SIZE",
+    "evaluate",
+    "BATCH_LAW",
+]
 
 #: Gravitational acceleration [m/s^2] (same as uam_pin.model.GRAVITY).
 GRAVITY = 9.81
 
-_E3 = np.array([0.0, 0.0, 1.0])
 #: Norms below this are floored so the law stays finite at its singularities [-].
 _EPS = 1e-9
 
+#: Columns of the parameter row (module docstring).
+GEO_P_M, GEO_P_G, GEO_P_J = 0, 1, 2
+GEO_P_K_X, GEO_P_K_V, GEO_P_K_R, GEO_P_K_OMEGA, GEO_P_E_X_MAX = 11, 14, 17, 20, 23
+GEO_P_MODEL, GEO_P_PROJECTION, GEO_P_SIZE = 26, 27, 28
+
+
+# --- 3-tuple helpers of the kernel (scalars and tuples only: nothing is allocated) ------
+@njit(cache=True)
+def _vec3(row, i):
+    """(row[i], row[i + 1], row[i + 2]) of a 1-D row."""
+    return (row[i], row[i + 1], row[i + 2])
+
 
 @njit(cache=True)
-def _matvec(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A x for a (3, 3) A."""
-    return np.array(
-        [
-            A[0, 0] * x[0] + A[0, 1] * x[1] + A[0, 2] * x[2],
-            A[1, 0] * x[0] + A[1, 1] * x[1] + A[1, 2] * x[2],
-            A[2, 0] * x[0] + A[2, 1] * x[1] + A[2, 2] * x[2],
-        ]
-    )
+def _add(a, b):
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
 @njit(cache=True)
-def _mat_t_mat(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A^T B for (3, 3) A, B."""
-    C = np.empty((3, 3))
-    for i in range(3):
-        for j in range(3):
-            C[i, j] = A[0, i] * B[0, j] + A[1, i] * B[1, j] + A[2, i] * B[2, j]
-    return C
+def _sub(a, b):
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True)
+def _scale(c, a):
+    """c a for a scalar c."""
+    return (c * a[0], c * a[1], c * a[2])
+
+
+@njit(cache=True)
+def _neg(a):
+    return (-a[0], -a[1], -a[2])
+
+
+@njit(cache=True)
+def _sat(e, e_max):
+    """e_max tanh(e / e_max) and its first two derivatives in e (one component)."""
+    th = math.tanh(e / e_max)
+    ds = 1.0 - th * th
+    return e_max * th, ds, -2.0 * th * ds / e_max
+
+
+@njit(cache=True)
+def _div(a, c):
+    """a / c for a scalar c (divided, not multiplied by 1/c)."""
+    return (a[0] / c, a[1] / c, a[2] / c)
 
 
 @njit(cache=True)
 def _unit_derivatives(n, n_dot, n_ddot):
-    """u = n/|n| and its first two time derivatives, given those of n."""
+    """u = n/|n| and its first two time derivatives, given those of n (3-tuples)."""
     norm = max(math.sqrt(dot3(n, n)), _EPS)
-    u = n / norm
-    u_dot = (n_dot - u * dot3(u, n_dot)) / norm
-    u_ddot = (
-        n_ddot - 2.0 * u_dot * dot3(u, n_dot) - u * (dot3(u_dot, n_dot) + dot3(u, n_ddot))
-    ) / norm
+    u = _div(n, norm)
+    u_n_dot = dot3(u, n_dot)
+    u_dot = _div(_sub(n_dot, _scale(u_n_dot, u)), norm)
+    u_ddot = _div(
+        _sub(
+            _sub(n_ddot, _scale(2.0 * u_n_dot, u_dot)),
+            _scale(dot3(u_dot, n_dot) + dot3(u, n_ddot), u),
+        ),
+        norm,
+    )
     return u, u_dot, u_ddot
 
 
 @njit(cache=True)
-def _attitude_error(R: np.ndarray, R_d: np.ndarray):
-    E = _mat_t_mat(R_d, R)
-    psi = 0.5 * (3.0 - (E[0, 0] + E[1, 1] + E[2, 2]))
-    return psi, vee(E)  # _vee already halves (E - E^T)
+def _cross_derivatives(a, a_dot, a_ddot, b, b_dot, b_ddot):
+    """a x b and its first two time derivatives (product rule), 3-tuples."""
+    c = cross3(a, b)
+    c_dot = _add(cross3(a_dot, b), cross3(a, b_dot))
+    c_ddot = _add(
+        _add(cross3(a_ddot, b), _scale(2.0, cross3(a_dot, b_dot))), cross3(a, b_ddot)
+    )
+    return c, c_dot, c_ddot
+
+
+@njit(cache=True)
+def _vee_AtB(a0, a1, a2, b0, b1, b2):
+    """vee of the skew part of A^T B, A and B (3, 3) given by their columns a_i, b_j.
+
+    (A^T B)[i, j] = a_i . b_j, so vee = ((a2.b1 - a1.b2), (a0.b2 - a2.b0), (a1.b0 - a0.b1)) / 2.
+    """
+    return (
+        0.5 * (dot3(a2, b1) - dot3(a1, b2)),
+        0.5 * (dot3(a0, b2) - dot3(a2, b0)),
+        0.5 * (dot3(a1, b0) - dot3(a0, b1)),
+    )
+
+
+@njit(cache=True)
+def _AtB_x(a0, a1, a2, b0, b1, b2, x):
+    """(A^T B) x, A and B (3, 3) given by their columns (row i of A^T B is a_i . b_j)."""
+    return (
+        dot3((dot3(a0, b0), dot3(a0, b1), dot3(a0, b2)), x),
+        dot3((dot3(a1, b0), dot3(a1, b1), dot3(a1, b2)), x),
+        dot3((dot3(a2, b0), dot3(a2, b1), dot3(a2, b2)), x),
+    )
+
+
+@njit(cache=True)
+def _attitude_error(r0, r1, r2, d0, d1, d2):
+    """(Psi, e_R) of R (columns r_j) against R_d (columns d_i): E = R_d^T R."""
+    psi = 0.5 * (3.0 - (dot3(d0, r0) + dot3(d1, r1) + dot3(d2, r2)))
+    return psi, _vee_AtB(d0, d1, d2, r0, r1, r2)
 
 
 def attitude_error(R: np.ndarray, R_d: np.ndarray) -> tuple[float, np.ndarray]:
@@ -148,16 +262,151 @@ def attitude_error(R: np.ndarray, R_d: np.ndarray) -> tuple[float, np.ndarray]:
         (Psi, e_R): Psi = tr(I - R_d^T R) / 2 in [0, 2] [-], and
         e_R = vee(R_d^T R - R^T R_d) / 2, (3,) [-], with |e_R|^2 = Psi (2 - Psi).
     """
-    psi, e_R = _attitude_error(_mat3(R), _mat3(R_d))
-    return float(psi), e_R
+    R = np.asarray(R, dtype=float)
+    R_d = np.asarray(R_d, dtype=float)
+    cols = tuple(tuple(float(x) for x in R[:, j]) for j in range(3))
+    cols_d = tuple(tuple(float(x) for x in R_d[:, j]) for j in range(3))
+    psi, e_R = _attitude_error(*cols, *cols_d)
+    return float(psi), np.array(e_R)
 
 
-def _mat3(A) -> np.ndarray:
-    return np.ascontiguousarray(A, dtype=float)
+# --- the law, once -----------------------------------------------------------------------
+@njit(cache=True)
+def _law(y, ref, prm, cmd):
+    """The law of the module docstring at one vehicle; writes (f, M) into ``cmd``.
+
+    Args:
+        y: (STATE_SIZE,) measured state row; ref: (REF_SIZE,) reference row;
+        prm: (GEO_P_SIZE,) parameter row; cmd: (CMD_SIZE,) command row (written).
+
+    Returns:
+        The fields of ``GeometricTerms`` in order, as scalars and 3-tuples; R_d and
+        R_d_dot as the 3-tuples of their columns (b1_d, b2_d, b3_d).
+    """
+    p, v, Om = _vec3(y, STATE_P), _vec3(y, STATE_V), _vec3(y, STATE_OMEGA)
+    R0, R1, R2 = _vec3(y, STATE_R), _vec3(y, STATE_R + 3), _vec3(y, STATE_R + 6)  # rows
+    Rc0, Rc1, Rc2 = (R0[0], R1[0], R2[0]), (R0[1], R1[1], R2[1]), (R0[2], R1[2], R2[2])
+    p_d, v_d, a_d = _vec3(ref, REF_P), _vec3(ref, REF_V), _vec3(ref, REF_A)
+    j_d, s_d = _vec3(ref, REF_J), _vec3(ref, REF_S)
+    psi_d, psi_d_dot, psi_d_ddot = ref[REF_PSI], ref[REF_PSI_DOT], ref[REF_PSI_DDOT]
+    m, g = prm[GEO_P_M], prm[GEO_P_G]
+    J0, J1, J2 = _vec3(prm, GEO_P_J), _vec3(prm, GEO_P_J + 3), _vec3(prm, GEO_P_J + 6)
+    k_x, k_v = _vec3(prm, GEO_P_K_X), _vec3(prm, GEO_P_K_V)
+    k_R, k_W = _vec3(prm, GEO_P_K_R), _vec3(prm, GEO_P_K_OMEGA)
+    e_max = _vec3(prm, GEO_P_E_X_MAX)
+    model_derivatives = prm[GEO_P_MODEL] != 0.0
+    projection = prm[GEO_P_PROJECTION] != 0.0
+
+    e_x = _sub(p, p_d)
+    e_v = _sub(v, v_d)
+    # smooth componentwise saturation of the position error, and its derivatives
+    sat0, sat1, sat2 = _sat(e_x[0], e_max[0]), _sat(e_x[1], e_max[1]), _sat(e_x[2], e_max[2])
+    s = (sat0[0], sat1[0], sat2[0])
+    ds = (sat0[1], sat1[1], sat2[1])  # d sat / d e
+    dds = (sat0[2], sat1[2], sat2[2])  # d^2 sat / d e^2
+
+    # A = -k_x sat(e_x) - k_v e_v - m g e3 + m a_d, f = -A . R e3
+    A = (
+        -k_x[0] * s[0] - k_v[0] * e_v[0] + m * a_d[0],
+        -k_x[1] * s[1] - k_v[1] * e_v[1] + m * a_d[1],
+        -k_x[2] * s[2] - k_v[2] * e_v[2] - m * g + m * a_d[2],
+    )
+    Re3 = Rc2
+    f = -dot3(A, Re3)
+
+    # vehicle acceleration and jerk needed by A_dot, A_ddot
+    Om_e3 = cross3(Om, (0.0, 0.0, 1.0))
+    Re3_dot = (dot3(R0, Om_e3), dot3(R1, Om_e3), dot3(R2, Om_e3))  # R hat(Omega) e3
+    if model_derivatives:
+        f_m = f / m
+        acc = (0.0 - f_m * Re3[0], 0.0 - f_m * Re3[1], g - f_m * Re3[2])  # g e3 - f/m R e3
+        e_a = _sub(acc, a_d)
+        A_dot = (
+            -k_x[0] * ds[0] * e_v[0] - k_v[0] * e_a[0] + m * j_d[0],
+            -k_x[1] * ds[1] * e_v[1] - k_v[1] * e_a[1] + m * j_d[1],
+            -k_x[2] * ds[2] * e_v[2] - k_v[2] * e_a[2] + m * j_d[2],
+        )
+        f_dot = -dot3(A_dot, Re3) - dot3(A, Re3_dot)
+        jerk = _sub(_scale(-(f_dot / m), Re3), _scale(f_m, Re3_dot))
+        e_j = _sub(jerk, j_d)
+    else:  # the common approximation: the vehicle follows the commanded acceleration
+        e_a = (0.0, 0.0, 0.0)
+        e_j = (0.0, 0.0, 0.0)
+        A_dot = (
+            -k_x[0] * ds[0] * e_v[0] + m * j_d[0],
+            -k_x[1] * ds[1] * e_v[1] + m * j_d[1],
+            -k_x[2] * ds[2] * e_v[2] + m * j_d[2],
+        )
+    A_ddot = (
+        -k_x[0] * (dds[0] * e_v[0] * e_v[0] + ds[0] * e_a[0]) - k_v[0] * e_j[0] + m * s_d[0],
+        -k_x[1] * (dds[1] * e_v[1] * e_v[1] + ds[1] * e_a[1]) - k_v[1] * e_j[1] + m * s_d[1],
+        -k_x[2] * (dds[2] * e_v[2] * e_v[2] + ds[2] * e_a[2]) - k_v[2] * e_j[2] + m * s_d[2],
+    )
+
+    # desired frame and its first two derivatives
+    b3, b3_dot, b3_ddot = _unit_derivatives(_neg(A), _neg(A_dot), _neg(A_ddot))
+    cp, sp = math.cos(psi_d), math.sin(psi_d)
+    c1 = (cp, sp, 0.0)  # heading direction b1_c
+    c2 = (-sp, cp, 0.0)  # its horizontal normal b2_c
+    w2 = psi_d_dot * psi_d_dot
+    if projection:  # Lee et al.: b2 = b3 x b1c, b1 = b2 x b3
+        u, u_dot, u_ddot = c1, _scale(psi_d_dot, c2), _sub(_scale(psi_d_ddot, c2), _scale(w2, c1))
+        sign = 1.0
+    else:  # ZYX-consistent: b1 = b2c x b3 lies in the vertical plane of heading psi
+        u, u_dot = c2, _scale(-psi_d_dot, c1)
+        u_ddot = _sub(_scale(-psi_d_ddot, c1), _scale(w2, c2))
+        sign = -1.0
+    # C = b3 x u (projection) or u x b3 (euler), normalised to b2 or b1 respectively
+    C, C_dot, C_ddot = _cross_derivatives(b3, b3_dot, b3_ddot, u, u_dot, u_ddot)
+    bA, bA_dot, bA_ddot = _unit_derivatives(
+        _scale(sign, C), _scale(sign, C_dot), _scale(sign, C_ddot)
+    )
+    if projection:  # bA = b2; b1 = b2 x b3
+        b2, b2_dot, b2_ddot = bA, bA_dot, bA_ddot
+        b1, b1_dot, b1_ddot = _cross_derivatives(b2, b2_dot, b2_ddot, b3, b3_dot, b3_ddot)
+    else:  # bA = b1; b2 = b3 x b1
+        b1, b1_dot, b1_ddot = bA, bA_dot, bA_ddot
+        b2, b2_dot, b2_ddot = _cross_derivatives(b3, b3_dot, b3_ddot, b1, b1_dot, b1_ddot)
+    Omega_d = _vee_AtB(b1, b2, b3, b1_dot, b2_dot, b3_dot)  # vee(R_d^T R_d_dot)
+    # d/dt hat(Omega_d) = R_d_dot^T R_d_dot + R_d^T R_d_ddot; the first is symmetric
+    Omega_dot_d = _vee_AtB(b1, b2, b3, b1_ddot, b2_ddot, b3_ddot)
+
+    # attitude errors and torque
+    Psi, e_R = _attitude_error(Rc0, Rc1, Rc2, b1, b2, b3)
+    Om_d_body = _AtB_x(Rc0, Rc1, Rc2, b1, b2, b3, Omega_d)  # R^T R_d Omega_d
+    e_Om = _sub(Om, Om_d_body)
+    J_Om = (dot3(J0, Om), dot3(J1, Om), dot3(J2, Om))
+    gyro = cross3(Om, J_Om)
+    z = _sub(cross3(Om, Om_d_body), _AtB_x(Rc0, Rc1, Rc2, b1, b2, b3, Omega_dot_d))
+    J_z = (dot3(J0, z), dot3(J1, z), dot3(J2, z))
+    M = (
+        -k_R[0] * e_R[0] - k_W[0] * e_Om[0] + gyro[0] - J_z[0],
+        -k_R[1] * e_R[1] - k_W[1] * e_Om[1] + gyro[1] - J_z[1],
+        -k_R[2] * e_R[2] - k_W[2] * e_Om[2] + gyro[2] - J_z[2],
+    )
+    cmd[CMD_U] = f
+    cmd[CMD_TAU] = M[0]
+    cmd[CMD_TAU + 1] = M[1]
+    cmd[CMD_TAU + 2] = M[2]
+    return (
+        f, M, e_x, e_v, (b1, b2, b3), (b1_dot, b2_dot, b3_dot), Omega_d, Omega_dot_d,
+        e_R, e_Om, Psi, A, A_dot, A_ddot,
+    )  # fmt: skip
 
 
-def _vec(x) -> np.ndarray:
-    return np.ascontiguousarray(x, dtype=float)
+@njit(cache=True)
+def evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
+    """The batch kernel (``BatchLaw.evaluate``): ``_law`` on every active vehicle.
+
+    The law is static (n_xc = 0, ``XCD`` has no columns) and never reads ``TR``.
+    """
+    for k in range(Y.shape[0]):
+        if active[k]:
+            _law(Y[k], REF[k], P[k], CMD[k])
+
+
+#: The kernels of the law (the same object for every instance).
+BATCH_LAW = BatchLaw(evaluate=evaluate)
 
 
 @dataclass(frozen=True)
@@ -190,16 +439,18 @@ class GeometricTerms:
     A_ddot: np.ndarray
 
 
-class GeometricController(Controller):
+class GeometricController(KernelController):
     """Lee-Leok-McClamroch geometric tracking on SE(3), nominal parameters only.
+
+    The single-vehicle view of the batch kernels :data:`BATCH_LAW` (module docstring).
 
     Args:
         m_nominal: nominal total mass [kg] (> 0).
         J_nominal: (3, 3) nominal inertia about the body origin, FRD [kg m^2]
             (symmetric positive definite).
         gains: overrides of ``default_gains(m_nominal, J_nominal)``; keys ``k_x``,
-            ``k_v`` [N/m, N s/m] (NED), ``k_R``, ``k_Omega`` [N m, N m s] (FRD),
-            each a scalar or a (3,) diagonal; ``e_x_max`` [m] scalar or (3,).
+            ``k_v`` [N/m, N s/m] (NED) and ``e_x_max`` [m], scalars; ``k_R``,
+            ``k_Omega`` [N m, N m s] (FRD), each a scalar or a (3,) diagonal.
         derivatives: ``"model"`` (default, exact along the nominal model) or
             ``"reference"`` (v_dot ~ a_d, v_dddot ~ j_d) for Omega_d, Omega_dot_d.
         yaw: ``"projection"`` (default, the paper: b1_d is b1_c projected on the plane
@@ -238,140 +489,43 @@ class GeometricController(Controller):
             raise ConfigError(f"geometric: gravity must be finite and > 0, got {gravity!r}")
         self.g = float(gravity)
         self.gains = resolve_gains(default_gains(self.m, self.J), gains, "geometric")
-        self._kx = np.broadcast_to(self.gains["k_x"], (3,)).astype(float)
-        self._kv = np.broadcast_to(self.gains["k_v"], (3,)).astype(float)
-        self._kR = np.broadcast_to(self.gains["k_R"], (3,)).astype(float)
-        self._kW = np.broadcast_to(self.gains["k_Omega"], (3,)).astype(float)
-        self._emax = np.broadcast_to(self.gains["e_x_max"], (3,)).astype(float)
+        row = np.empty(GEO_P_SIZE)
+        row[GEO_P_M], row[GEO_P_G] = self.m, self.g
+        row[GEO_P_J : GEO_P_J + 9] = self.J.reshape(9)
+        for col, key in (
+            (GEO_P_K_X, "k_x"),
+            (GEO_P_K_V, "k_v"),
+            (GEO_P_K_R, "k_R"),
+            (GEO_P_K_OMEGA, "k_Omega"),
+            (GEO_P_E_X_MAX, "e_x_max"),
+        ):
+            row[col : col + 3] = np.broadcast_to(self.gains[key], (3,))
+        row[GEO_P_MODEL] = 1.0 if derivatives == "model" else 0.0
+        row[GEO_P_PROJECTION] = 1.0 if yaw == "projection" else 0.0
+        row.flags.writeable = False
+        self._params = row
 
-    # --- Controller interface -------------------------------------------------------
-    def output(
-        self,
-        t: float,
-        xc: np.ndarray,
-        y: VehicleState,
-        r: Reference,
-        truth: Truth | None = None,
-    ) -> Command:
-        """Thrust f [N] along -b3 and torque M [N m] FRD of the law (module docstring)."""
-        f, M = self._law(y, r, _geometric_command)
-        return Command(u=f, tau_frd=M)
+    # --- KernelController interface ----------------------------------------------------
+    def batch_law(self) -> BatchLaw:
+        return BATCH_LAW
 
-    # --- the law --------------------------------------------------------------------
+    def params(self) -> np.ndarray:
+        """The parameter row (GEO_P_SIZE,), read-only (module docstring)."""
+        return self._params
+
+    # --- every term of the law -------------------------------------------------------
     def compute(self, y: VehicleState, r: Reference) -> GeometricTerms:
         """Evaluate the law and return every intermediate term (see ``GeometricTerms``)."""
-        return GeometricTerms(*self._law(y, r, _geometric_law))
-
-    def _law(self, y: VehicleState, r: Reference, kernel) -> tuple:
-        """``kernel`` (``_geometric_law`` or ``_geometric_command``) on (y, r)."""
-        f = _vec
-        return kernel(
-            f(y.p), f(y.v), _mat3(y.R), f(y.omega),
-            f(r.p), f(r.v), f(r.a), f(r.j), f(r.s),
-            float(r.psi), float(r.psi_dot), float(r.psi_ddot),
-            self.m, self.g, self.J, self._kx, self._kv, self._kR, self._kW, self._emax,
-            self.derivatives == "model", self.yaw == "projection",
+        cmd = np.empty(CMD_SIZE)
+        (f, M, e_x, e_v, R_d, R_d_dot, Omega_d, Omega_dot_d, e_R, e_Om, Psi, A, A_dot,
+         A_ddot) = _law(state_row(y), reference_row(r), self._params, cmd)  # fmt: skip
+        vec = np.array
+        return GeometricTerms(
+            f=float(f), M=vec(M), e_x=vec(e_x), e_v=vec(e_v),
+            R_d=vec(R_d).T, R_d_dot=vec(R_d_dot).T,  # the tuples hold the columns
+            Omega_d=vec(Omega_d), Omega_dot_d=vec(Omega_dot_d), e_R=vec(e_R),
+            e_Omega=vec(e_Om), Psi=float(Psi), A=vec(A), A_dot=vec(A_dot), A_ddot=vec(A_ddot),
         )  # fmt: skip
-
-
-@njit(cache=True)
-def _geometric_law(
-    p, v, R, Om, p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot,
-    m, g, J, k_x, k_v, k_R, k_W, e_max, model_derivatives, projection,
-):  # fmt: skip
-    """The law of the module docstring; returns the fields of ``GeometricTerms`` in order.
-
-    All vectors (3,) NED/FRD, R and J (3, 3); see ``GeometricController``.
-    """
-    e3 = np.array([0.0, 0.0, 1.0])
-    e_x = p - p_d
-    e_v = v - v_d
-
-    # smooth componentwise saturation of the position error, and its derivatives
-    th = np.tanh(e_x / e_max)
-    s = e_max * th
-    ds = 1.0 - th * th  # d sat / d e
-    dds = -2.0 * th * ds / e_max  # d^2 sat / d e^2
-
-    A = -k_x * s - k_v * e_v - m * g * e3 + m * a_d
-    Re3 = R[:, 2].copy()
-    f = -dot3(A, Re3)
-
-    # vehicle acceleration and jerk needed by A_dot, A_ddot
-    Re3_dot = _matvec(R, cross(Om, e3))
-    if model_derivatives:
-        acc = g * e3 - (f / m) * Re3
-        e_a = acc - a_d
-        A_dot = -k_x * ds * e_v - k_v * e_a + m * j_d
-        f_dot = -dot3(A_dot, Re3) - dot3(A, Re3_dot)
-        jerk = -(f_dot / m) * Re3 - (f / m) * Re3_dot
-        e_j = jerk - j_d
-    else:  # the common approximation: the vehicle follows the commanded acceleration
-        e_a = np.zeros(3)
-        e_j = np.zeros(3)
-        A_dot = -k_x * ds * e_v + m * j_d
-    A_ddot = -k_x * (dds * e_v * e_v + ds * e_a) - k_v * e_j + m * s_d
-
-    # desired frame and its first two derivatives
-    b3, b3_dot, b3_ddot = _unit_derivatives(-A, -A_dot, -A_ddot)
-    cp, sp = math.cos(psi_d), math.sin(psi_d)
-    c1 = np.array([cp, sp, 0.0])  # heading direction b1_c
-    c2 = np.array([-sp, cp, 0.0])  # its horizontal normal b2_c
-    if projection:  # Lee et al.: b2 = b3 x b1c, b1 = b2 x b3
-        u, u_dot, u_ddot = c1, psi_d_dot * c2, psi_d_ddot * c2 - psi_d_dot**2 * c1
-        sign = 1.0
-    else:  # ZYX-consistent: b1 = b2c x b3 lies in the vertical plane of heading psi
-        u, u_dot, u_ddot = c2, -psi_d_dot * c1, -psi_d_ddot * c1 - psi_d_dot**2 * c2
-        sign = -1.0
-    # C = b3 x u (projection) or u x b3 (euler), normalised to b2 or b1 respectively
-    C = sign * cross(b3, u)
-    C_dot = sign * (cross(b3_dot, u) + cross(b3, u_dot))
-    C_ddot = sign * (cross(b3_ddot, u) + 2.0 * cross(b3_dot, u_dot) + cross(b3, u_ddot))
-    bA, bA_dot, bA_ddot = _unit_derivatives(C, C_dot, C_ddot)
-    if projection:  # bA = b2; b1 = b2 x b3
-        b2, b2_dot, b2_ddot = bA, bA_dot, bA_ddot
-        b1 = cross(b2, b3)
-        b1_dot = cross(b2_dot, b3) + cross(b2, b3_dot)
-        b1_ddot = cross(b2_ddot, b3) + 2.0 * cross(b2_dot, b3_dot) + cross(b2, b3_ddot)
-    else:  # bA = b1; b2 = b3 x b1
-        b1, b1_dot, b1_ddot = bA, bA_dot, bA_ddot
-        b2 = cross(b3, b1)
-        b2_dot = cross(b3_dot, b1) + cross(b3, b1_dot)
-        b2_ddot = cross(b3_ddot, b1) + 2.0 * cross(b3_dot, b1_dot) + cross(b3, b1_ddot)
-    R_d, R_d_dot, R_d_ddot = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
-    for i in range(3):
-        R_d[i, 0], R_d[i, 1], R_d[i, 2] = b1[i], b2[i], b3[i]
-        R_d_dot[i, 0], R_d_dot[i, 1], R_d_dot[i, 2] = b1_dot[i], b2_dot[i], b3_dot[i]
-        R_d_ddot[i, 0], R_d_ddot[i, 1], R_d_ddot[i, 2] = b1_ddot[i], b2_ddot[i], b3_ddot[i]
-    Omega_d = vee(_mat_t_mat(R_d, R_d_dot))
-    # d/dt hat(Omega_d) = R_d_dot^T R_d_dot + R_d^T R_d_ddot; the first is symmetric
-    Omega_dot_d = vee(_mat_t_mat(R_d, R_d_ddot))
-
-    # attitude errors and torque
-    Psi, e_R = _attitude_error(R, R_d)
-    RtRd = _mat_t_mat(R, R_d)
-    Om_d_body = _matvec(RtRd, Omega_d)
-    e_Om = Om - Om_d_body
-    M = (
-        -k_R * e_R
-        - k_W * e_Om
-        + cross(Om, _matvec(J, Om))
-        - _matvec(J, cross(Om, Om_d_body) - _matvec(RtRd, Omega_dot_d))
-    )
-    return f, M, e_x, e_v, R_d, R_d_dot, Omega_d, Omega_dot_d, e_R, e_Om, Psi, A, A_dot, A_ddot
-
-
-@njit(cache=True)
-def _geometric_command(
-    p, v, R, Om, p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot,
-    m, g, J, k_x, k_v, k_R, k_W, e_max, model_derivatives, projection,
-):  # fmt: skip
-    """(f, M) of ``_geometric_law`` only (returning fewer arrays is cheaper)."""
-    terms = _geometric_law(
-        p, v, R, Om, p_d, v_d, a_d, j_d, s_d, psi_d, psi_d_dot, psi_d_ddot,
-        m, g, J, k_x, k_v, k_R, k_W, e_max, model_derivatives, projection,
-    )  # fmt: skip
-    return terms[0], terms[1]
 
 
 def default_gains(m_nominal: float, J_nominal: np.ndarray) -> dict[str, float | np.ndarray]:
