@@ -37,30 +37,144 @@ ones less. They are tuned for the thesis 2-DOF arm (Table 4.2 in
   uniform kd = 1.2 diverges within 0.07 s.
 
 For another arm, retune, keeping kd dt / lambda_min(M) well below 1.
+
+The law is written once, as compiled kernels over K arms in lockstep
+(:data:`BATCH_LAW`, an :class:`ArmBatchLaw`); ``ArmPID`` is their single-arm view
+(K = 1) and checks its inputs there, never in the kernels. The batch arrays, each
+float64 with a leading axis K and n = n_arm joints:
+
+- ``XA`` (K, n) integral states [rad s]; ``ALPHA``, ``ALPHA_DOT`` (K, n) joint angles
+  [rad] and rates [rad/s];
+- ``AREF`` (K, 3 n) reference rows ``[alpha_d, alpha_d_dot, alpha_d_ddot]``: block b
+  (``ARM_REF_*``) of joint j is column ``b n + j``;
+- ``P`` (K, 5 n) parameter rows (``params()``) ``[kp, ki, kd, I_ff, integral_limit]``,
+  block b (``ARM_P_*``) of joint j at column ``b n + j``; ``integral_limit`` is ``inf``
+  where there is none;
+- outputs ``TAU`` (K, n) joint torques [N m] and ``XAD`` (K, n) = d XA / dt [rad].
 """
 
 from __future__ import annotations
+
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
+from uam_pin.jit import njit
 from uam_pin.types import ArmState
 
-__all__ = ["ArmPID", "DEFAULT_KP", "DEFAULT_KI", "DEFAULT_KD"]
+__all__ = [
+    "ArmPID",
+    "ArmBatchLaw",
+    "BATCH_LAW",
+    "DEFAULT_KP",
+    "DEFAULT_KI",
+    "DEFAULT_KD",
+    "ARM_REF_ALPHA_D",
+    "ARM_REF_ALPHA_D_DOT",
+    "ARM_REF_ALPHA_D_DDOT",
+    "ARM_P_KP",
+    "ARM_P_KI",
+    "ARM_P_KD",
+    "ARM_P_I_FF",
+    "ARM_P_INTEGRAL_LIMIT",
+    "ARM_P_BLOCKS",
+    "arm_reference_row",
+]
 
 #: Default gains as (first joint, every further joint).
 DEFAULT_KP = (40.0, 20.0)  # [N m / rad]
 DEFAULT_KI = (80.0, 40.0)  # [N m / (rad s)]
 DEFAULT_KD = (0.8, 0.2)  # [N m s / rad]
 
+#: Blocks of the arm reference row (3 blocks of n columns, module docstring).
+ARM_REF_ALPHA_D, ARM_REF_ALPHA_D_DOT, ARM_REF_ALPHA_D_DDOT = 0, 1, 2
+#: Blocks of the parameter row (ARM_P_BLOCKS blocks of n columns, module docstring).
+ARM_P_KP, ARM_P_KI, ARM_P_KD, ARM_P_I_FF, ARM_P_INTEGRAL_LIMIT, ARM_P_BLOCKS = 0, 1, 2, 3, 4, 5
+
+
+class ArmBatchLaw(NamedTuple):
+    """The compiled kernels of an arm joint law over K arms (module docstring for the arrays).
+
+    Attributes:
+        evaluate: ``evaluate(t, XA, ALPHA, ALPHA_DOT, AREF, P, TAU, XAD, active)`` writes
+            the joint torques ``TAU`` and the state derivatives ``XAD`` of every active
+            arm (``active`` (K,) bool; False: frozen, rows untouched).
+        project: ``project(t, XA, P, active)`` or None: the projection of the states
+            after an integration step, in place (``post_step``).
+    """
+
+    evaluate: Callable
+    project: Callable | None = None
+
+
+# --- the law, once ------------------------------------------------------------------------
+@njit(cache=True)
+def _law(xa, alpha, alpha_dot, aref, prm, tau, xad):
+    """The PID law of the module docstring at one arm; writes ``tau`` and ``xad`` (n,)."""
+    n = xa.shape[0]
+    for j in range(n):
+        x = xa[j]
+        e = aref[ARM_REF_ALPHA_D * n + j] - alpha[j]
+        e_dot = aref[ARM_REF_ALPHA_D_DOT * n + j] - alpha_dot[j]
+        limit = prm[ARM_P_INTEGRAL_LIMIT * n + j]
+        tau[j] = (
+            prm[ARM_P_KP * n + j] * e
+            + prm[ARM_P_KI * n + j] * x
+            + prm[ARM_P_KD * n + j] * e_dot
+            + prm[ARM_P_I_FF * n + j] * aref[ARM_REF_ALPHA_D_DDOT * n + j]
+        )
+        # conditional integration: frozen at the limit while the error pushes outwards
+        pushes_out = (e > 0.0 and x > 0.0) or (e < 0.0 and x < 0.0)
+        xad[j] = 0.0 if (abs(x) >= limit and pushes_out) else e
+
+
+@njit(cache=True)
+def evaluate(t, XA, ALPHA, ALPHA_DOT, AREF, P, TAU, XAD, active):
+    """The batch kernel (``ArmBatchLaw.evaluate``): ``_law`` on every active arm."""
+    for k in range(XA.shape[0]):
+        if active[k]:
+            _law(XA[k], ALPHA[k], ALPHA_DOT[k], AREF[k], P[k], TAU[k], XAD[k])
+
+
+@njit(cache=True)
+def project(t, XA, P, active):
+    """Clip every active arm's integral state to [-integral_limit, integral_limit]."""
+    n = XA.shape[1]
+    for k in range(XA.shape[0]):
+        if active[k]:
+            for j in range(n):
+                limit = P[k, ARM_P_INTEGRAL_LIMIT * n + j]
+                XA[k, j] = min(max(XA[k, j], -limit), limit)
+
+
+#: The kernels of the law (the same object for every instance).
+BATCH_LAW = ArmBatchLaw(evaluate=evaluate, project=project)
+
+_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
+
 
 def _per_joint(pair: tuple[float, float], n: int) -> np.ndarray:
     return np.array([pair[0]] + [pair[1]] * (n - 1))
 
 
+def arm_reference_row(alpha_ref, out: np.ndarray | None = None) -> np.ndarray:
+    """``(alpha_d, alpha_d_dot, alpha_d_ddot)`` (each (n,)) as one (3 n,) reference row."""
+    alpha_d, alpha_d_dot, alpha_d_ddot = alpha_ref
+    n = len(alpha_d)
+    out = np.empty(3 * n) if out is None else out
+    out[ARM_REF_ALPHA_D * n : ARM_REF_ALPHA_D * n + n] = alpha_d
+    out[ARM_REF_ALPHA_D_DOT * n : ARM_REF_ALPHA_D_DOT * n + n] = alpha_d_dot
+    out[ARM_REF_ALPHA_D_DDOT * n : ARM_REF_ALPHA_D_DDOT * n + n] = alpha_d_ddot
+    return out
+
+
 class ArmPID:
     """Independent joint PID tracking alpha_d(t), with the error integral as state.
+
+    The single-arm view (K = 1) of the batch kernels :data:`BATCH_LAW`.
 
     Args:
         n_arm: number of arm joints (>= 1).
@@ -71,6 +185,7 @@ class ArmPID:
         inertia_ff: optional nominal joint inertias (n_arm,) or scalar [kg m^2],
             >= 0, for the feed-forward I_ff alpha_d_ddot. None means no feed-forward.
         integral_limit: optional bound (n_arm,) or scalar [rad s], > 0, on |xc|.
+            None means no bound (``inf`` in the parameter row).
 
     Raises:
         ConfigError: bad n_arm, non-finite or out-of-range gains, wrong sizes.
@@ -97,7 +212,7 @@ class ArmPID:
             "ki": _per_joint(DEFAULT_KI, n),
             "kd": _per_joint(DEFAULT_KD, n),
             "inertia_ff": np.zeros(n),
-            "integral_limit": np.full(n, np.finfo(float).max),
+            "integral_limit": np.ones(n),  # a placeholder: None means no bound
         }
         given = {
             key: value
@@ -118,35 +233,61 @@ class ArmPID:
                 )
         self.kp, self.ki, self.kd = g["kp"], g["ki"], g["kd"]
         self.inertia_ff = g["inertia_ff"]
-        self.integral_limit = g["integral_limit"]
+        #: (n_arm,) bound on |xc| [rad s], ``inf`` where there is none.
+        self.integral_limit = np.full(n, np.inf) if integral_limit is None else g["integral_limit"]
+        row = np.concatenate([self.kp, self.ki, self.kd, self.inertia_ff, self.integral_limit])
+        row.flags.writeable = False
+        self._params = row
 
-    # --- controller interface ---------------------------------------------------
+    # --- batch interface ----------------------------------------------------------------
+    def batch_law(self) -> ArmBatchLaw:
+        """The law's kernels (the same object for every instance)."""
+        return BATCH_LAW
+
+    def params(self) -> np.ndarray:
+        """The parameter row (ARM_P_BLOCKS n_arm,), read-only (module docstring)."""
+        return self._params
+
+    # --- controller interface (K = 1) ----------------------------------------------------
     def x0(self) -> np.ndarray:
         """Initial integral state, zeros (n_arm,) [rad s]."""
         return np.zeros(self.n_arm)
 
+    def evaluate(
+        self, t: float, xc: np.ndarray, arm_state: ArmState, alpha_ref
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(xc_dot (n_arm,) [rad], tau_arm (n_arm,) [N m]) of the law at once."""
+        ref = self._check(xc, arm_state, alpha_ref)
+        XA = np.array(xc, dtype=float).reshape(1, -1)
+        ALPHA = np.array(arm_state.alpha, dtype=float).reshape(1, -1)
+        ALPHA_DOT = np.array(arm_state.alpha_dot, dtype=float).reshape(1, -1)
+        AREF = arm_reference_row(ref).reshape(1, -1)
+        TAU, XAD = np.empty_like(XA), np.empty_like(XA)
+        evaluate(float(t), XA, ALPHA, ALPHA_DOT, AREF, self._params.reshape(1, -1), TAU, XAD,
+                 _ACTIVE_ONE)  # fmt: skip
+        return XAD[0], TAU[0]
+
     def derivative(self, t: float, xc: np.ndarray, arm_state: ArmState, alpha_ref) -> np.ndarray:
         """xc_dot = alpha_d - alpha (n_arm,) [rad], frozen where |xc| is at its limit
         and the error would push it further."""
-        alpha_d, _, _ = self._check(xc, arm_state, alpha_ref)
-        e = alpha_d - arm_state.alpha
-        at_limit = (np.abs(xc) >= self.integral_limit) & (np.sign(e) == np.sign(xc))
-        return np.where(at_limit, 0.0, e)
+        return self.evaluate(t, xc, arm_state, alpha_ref)[0]
 
     def output(self, t: float, xc: np.ndarray, arm_state: ArmState, alpha_ref) -> np.ndarray:
         """Joint torques tau_arm (n_arm,) [N m] of the PID law (module docstring)."""
-        alpha_d, alpha_d_dot, alpha_d_ddot = self._check(xc, arm_state, alpha_ref)
-        e = alpha_d - arm_state.alpha
-        e_dot = alpha_d_dot - arm_state.alpha_dot
-        return self.kp * e + self.ki * xc + self.kd * e_dot + self.inertia_ff * alpha_d_ddot
+        return self.evaluate(t, xc, arm_state, alpha_ref)[1]
 
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
-        """No estimates (a PID adapts nothing)."""
+        """No estimates (a PID adapts nothing), for xc (n_arm,) or a history (N, n_arm)."""
         return {}
 
     def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
         """Clip the integral state to ``integral_limit``."""
-        return np.clip(xc, -self.integral_limit, self.integral_limit)
+        XA = np.array(xc, dtype=float)
+        if XA.shape != (self.n_arm,):
+            raise ConfigError(f"arm_pid: xc must have shape ({self.n_arm},), got {XA.shape}")
+        XA = XA.reshape(1, -1)
+        project(float(t), XA, self._params.reshape(1, -1), _ACTIVE_ONE)
+        return XA[0]
 
     # --- helpers ------------------------------------------------------------------
     def _check(self, xc, arm_state: ArmState, alpha_ref):

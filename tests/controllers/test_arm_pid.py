@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from kernel_subprocess import assert_compiled_equals_python
 from scipy.linalg import expm
 
-from controllers.arm_pid import ArmPID
+from controllers.arm_pid import BATCH_LAW, ArmPID, arm_reference_row
 from uam_pin.errors import ConfigError
 from uam_pin.types import ArmState
 
@@ -214,3 +215,90 @@ def test_wrong_sizes_at_runtime_raise_config_error():
                    (np.zeros(2), np.zeros(2), np.zeros(1)))
     with pytest.raises(ConfigError, match="alpha_ref"):
         pid.derivative(0.0, pid.x0(), ArmState(np.zeros(2), np.zeros(2)), np.zeros(2))
+
+
+# --- the batch kernels ------------------------------------------------------------------
+def _random_arms(rng, K, n):
+    """K PIDs with different gains; every other one with an integral limit of 0.1-0.5."""
+    return [ArmPID(n, rng.uniform(1, 50, n), rng.uniform(0, 80, n), rng.uniform(0.1, 1, n),
+                   inertia_ff=rng.uniform(0, 0.02, n),
+                   integral_limit=rng.uniform(0.1, 0.5, n) if k % 2 else None)
+            for k in range(K)]
+
+
+def _random_batch(rng, K, n):
+    """(XA, ALPHA, ALPHA_DOT, AREF), states spread so that some integrals sit at a limit."""
+    XA = rng.normal(scale=0.4, size=(K, n))
+    return XA, rng.normal(size=(K, n)), rng.normal(size=(K, n)), rng.normal(size=(K, 3 * n))
+
+
+_ARM_SCRIPT = r"""
+import numpy as np
+from controllers.arm_pid import BATCH_LAW, ArmPID
+rng = np.random.default_rng(5)
+K, n = 60, 3
+pids = [ArmPID(n, rng.uniform(1, 50, n), rng.uniform(0, 80, n), rng.uniform(0.1, 1, n),
+               inertia_ff=rng.uniform(0, 0.02, n),
+               integral_limit=rng.uniform(0.1, 0.5, n) if k % 2 else None) for k in range(K)]
+P = np.array([p.params() for p in pids])
+XA = rng.normal(scale=0.4, size=(K, n))
+ALPHA, ALPHA_DOT = rng.normal(size=(K, n)), rng.normal(size=(K, n))
+AREF = rng.normal(size=(K, 3 * n))
+TAU, XAD = np.empty((K, n)), np.empty((K, n))
+active = np.ones(K, dtype=np.bool_)
+BATCH_LAW.evaluate(0.0, XA, ALPHA, ALPHA_DOT, AREF, P, TAU, XAD, active)
+XA_projected = XA.copy()
+BATCH_LAW.project(0.0, XA_projected, P, active)
+dump(tau=TAU, xad=XAD, xa_in=XA, xa=XA_projected, P=P)
+"""
+
+
+def test_compiled_and_plain_python_kernels_agree_bitwise():
+    out = assert_compiled_equals_python(_ARM_SCRIPT)
+    assert out["tau"].shape == (60, 3)
+    # both branches of the conditional integration and of the clipping are exercised
+    assert (out["xad"] == 0.0).sum() >= 5 and (out["xad"] != 0.0).sum() >= 100
+    limit = out["P"][:, 4 * 3:]
+    assert (np.abs(out["xa"]) <= limit).all()
+    np.testing.assert_array_equal(out["xa"][0::2], out["xa_in"][0::2])  # no limit: untouched
+    assert (out["xa"][1::2] != out["xa_in"][1::2]).sum() >= 10  # clipped
+
+
+def test_batch_of_seven_gain_sets_equals_seven_single_calls_bitwise():
+    rng = np.random.default_rng(7)
+    K, n = 7, 2
+    pids = _random_arms(rng, K, n)
+    P = np.array([p.params() for p in pids])
+    assert len({row.tobytes() for row in P}) == K
+    for _ in range(5):
+        XA, ALPHA, ALPHA_DOT, AREF = _random_batch(rng, K, n)
+        TAU, XAD = np.full((K, n), np.nan), np.full((K, n), np.nan)
+        active = np.ones(K, dtype=np.bool_)
+        active[2] = False
+        BATCH_LAW.evaluate(0.0, XA, ALPHA, ALPHA_DOT, AREF, P, TAU, XAD, active)
+        XA_proj = XA.copy()
+        BATCH_LAW.project(0.0, XA_proj, P, active)
+        for k, pid in enumerate(pids):
+            if not active[k]:
+                assert np.isnan(TAU[k]).all() and np.isnan(XAD[k]).all()
+                np.testing.assert_array_equal(XA_proj[k], XA[k])
+                continue
+            s = ArmState(ALPHA[k], ALPHA_DOT[k])
+            ref = (AREF[k, :n], AREF[k, n:2 * n], AREF[k, 2 * n:])
+            np.testing.assert_array_equal(TAU[k], pid.output(0.0, XA[k], s, ref))
+            np.testing.assert_array_equal(XAD[k], pid.derivative(0.0, XA[k], s, ref))
+            np.testing.assert_array_equal(XA_proj[k], pid.post_step(0.0, XA[k]))
+            np.testing.assert_array_equal(arm_reference_row(ref), AREF[k])
+
+
+def test_params_row_layout_and_no_limit_is_inf():
+    pid = ArmPID(2, [1.0, 2.0], 3.0, [4.0, 5.0], inertia_ff=[0.1, 0.2])
+    np.testing.assert_array_equal(
+        pid.params(), [1.0, 2.0, 3.0, 3.0, 4.0, 5.0, 0.1, 0.2, np.inf, np.inf])
+    assert pid.batch_law() is BATCH_LAW is ArmPID(3).batch_law()
+    with pytest.raises(ValueError):
+        pid.params()[0] = 0.0
+    np.testing.assert_array_equal(pid.post_step(0.0, np.array([1e300, -1e300])), [1e300, -1e300])
+    assert pid.estimates(np.zeros((10, 2))) == {}
+    with pytest.raises(ConfigError, match=r"xc must have shape \(2,\)"):
+        pid.post_step(0.0, np.zeros(3))

@@ -8,13 +8,9 @@ states and references, for every term of ``compute`` and for the batch kernel.
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
+from kernel_subprocess import assert_compiled_equals_python
 from scipy.spatial.transform import Rotation
 
 from controllers.geometric import BATCH_LAW, GeometricController
@@ -28,7 +24,6 @@ from uam_pin.types import (
 )
 
 _SCRIPT = r"""
-import json
 import numpy as np
 from scipy.spatial.transform import Rotation
 from controllers.geometric import BATCH_LAW, GeometricController
@@ -56,29 +51,14 @@ K = len(Y)
 CMD = np.empty((K, 4))
 BATCH_LAW.evaluate(0.0, np.empty((K, 0)), np.array(Y), np.array(REF), np.full((K, 16), np.nan),
                    np.array(P), CMD, np.empty((K, 0)), np.ones(K, dtype=np.bool_))
-print(json.dumps({"terms": [[float(x).hex() for x in row] for row in rows],
-                  "cmd": [[float(x).hex() for x in row] for row in CMD]}))
+dump(terms=np.array(rows), cmd=CMD)
 """
 
 
-def _run(no_jit: bool) -> dict[str, np.ndarray]:
-    env = dict(os.environ)
-    env.pop("UAM_NO_JIT", None)
-    if no_jit:
-        env["UAM_NO_JIT"] = "1"
-    out = subprocess.run(
-        [sys.executable, "-c", _SCRIPT], env=env, capture_output=True, text=True, check=True
-    )
-    data = json.loads(out.stdout)
-    return {k: np.array([[float.fromhex(x) for x in row] for row in v]) for k, v in data.items()}
-
-
 def test_compiled_and_plain_python_law_agree_bitwise():
-    compiled, plain = _run(no_jit=False), _run(no_jit=True)
+    compiled = assert_compiled_equals_python(_SCRIPT)
     n_terms = 1 + 3 + 3 + 3 + 9 + 9 + 3 + 3 + 3 + 3 + 1 + 3 + 3 + 3
-    assert compiled["terms"].shape == plain["terms"].shape == (100, n_terms)
-    np.testing.assert_array_equal(compiled["terms"], plain["terms"])
-    np.testing.assert_array_equal(compiled["cmd"], plain["cmd"])
+    assert compiled["terms"].shape == (100, n_terms)
     # the batch kernel's command is the (f, M) of compute, row by row
     np.testing.assert_array_equal(compiled["cmd"], compiled["terms"][:, :4])
     # the saturation acts (tanh is not the identity here): the tanh path is exercised
