@@ -21,20 +21,42 @@ Corrections to the printed formulas (docs/errata/ch3.md):
 - eq. 3.6 / 3.10: ``f_bar_T = f_T cos(theta) cos(phi)`` (Sec. 3.1) is the control of
   eq. 3.6; the thrust sent is ``f_T = f_bar_T / (cos phi cos theta)`` with the measured
   attitude, saturated to [0, 1].
+
+The law is written once, as the compiled per-vehicle kernel :func:`_law` on scalars,
+and :func:`evaluate` runs it over a batch of K vehicles (:data:`BATCH_LAW`, an
+:class:`IbvsBatchLaw`); ``IbvsController.evaluate`` is the single-vehicle view (K = 1).
+The batch rows (float64, leading axis K):
+
+- measurement ``Y`` (K, IBVS_MEAS_SIZE = 12): ``IBVS_MEAS_S`` s (3) = [s_psi [rad], s_h,
+  s_l], ``IBVS_MEAS_ETA_OUTER`` (3) sampled (phi, theta, psi) [rad] of the outer loop,
+  ``IBVS_MEAS_ETA`` (3) attitude [rad] and ``IBVS_MEAS_ETA_DOT`` (3) Euler rates [rad/s]
+  of the inner loop (the fields of ``IbvsMeasurement``);
+- reference ``REF`` (K, IBVS_REF_SIZE = 1): ``IBVS_REF_THETA``, the pitch reference [rad];
+- command ``CMD`` (K, IBVS_CMD_SIZE = 8): ``IBVS_CMD_F_T`` normalized thrust,
+  ``IBVS_CMD_TAU`` (3) body torque [N m] FRD, ``IBVS_CMD_PHI_REF``,
+  ``IBVS_CMD_THETA_REF``, ``IBVS_CMD_PSI_REF`` [rad], ``IBVS_CMD_F_BAR`` (the fields of
+  ``IbvsCommand``);
+- state ``XC`` (K, 10): [e_h_hat, v_h_hat, xi_h, e_l_hat, v_l_hat, xi_l, int e_psi,
+  int e_phi, int e_theta, int e_yaw];
+- parameters ``P`` (K, IBVS_P_SIZE = 21): the 20 gains of ``DEFAULT_GAINS`` in its order
+  (Table 3.3) from ``IBVS_P_GAINS``, then ``IBVS_P_ANGLE_LIMIT`` [rad].
 """
 
 from __future__ import annotations
 
 import math
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
 from controllers.base import ImageFeatureController
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
-from uam_pin.rotations import wrap_angle
+from uam_pin.jit import njit
+from uam_pin.rotations import wrap
 
 __all__ = [
     "IbvsMeasurement",
@@ -47,6 +69,28 @@ __all__ = [
     "outer_closed_loop_z",
     "inner_loop_poles",
     "IbvsGainWarning",
+    "IbvsBatchLaw",
+    "BATCH_LAW",
+    "evaluate",
+    "ibvs_measurement_row",
+    "ibvs_command_from_row",
+    "IBVS_MEAS_S",
+    "IBVS_MEAS_ETA_OUTER",
+    "IBVS_MEAS_ETA",
+    "IBVS_MEAS_ETA_DOT",
+    "IBVS_MEAS_SIZE",
+    "IBVS_REF_THETA",
+    "IBVS_REF_SIZE",
+    "IBVS_CMD_F_T",
+    "IBVS_CMD_TAU",
+    "IBVS_CMD_PHI_REF",
+    "IBVS_CMD_THETA_REF",
+    "IBVS_CMD_PSI_REF",
+    "IBVS_CMD_F_BAR",
+    "IBVS_CMD_SIZE",
+    "IBVS_P_GAINS",
+    "IBVS_P_ANGLE_LIMIT",
+    "IBVS_P_SIZE",
 ]
 
 #: Table 3.3.
@@ -75,6 +119,14 @@ DEFAULT_GAINS: dict[str, float] = {
 
 # state layout
 _EH, _VH, _XH, _EL, _VL, _XL, _IPSI, _IPHI, _ITH, _IYAW = range(10)
+_N_XC = 10
+
+#: Batch rows (module docstring): measurement, reference, command, parameters.
+IBVS_MEAS_S, IBVS_MEAS_ETA_OUTER, IBVS_MEAS_ETA, IBVS_MEAS_ETA_DOT, IBVS_MEAS_SIZE = 0, 3, 6, 9, 12
+IBVS_REF_THETA, IBVS_REF_SIZE = 0, 1
+IBVS_CMD_F_T, IBVS_CMD_TAU, IBVS_CMD_PHI_REF, IBVS_CMD_THETA_REF = 0, 1, 4, 5
+IBVS_CMD_PSI_REF, IBVS_CMD_F_BAR, IBVS_CMD_SIZE = 6, 7, 8
+IBVS_P_GAINS, IBVS_P_ANGLE_LIMIT, IBVS_P_SIZE = 0, 20, 21
 
 
 class IbvsGainWarning(UserWarning):
@@ -122,6 +174,114 @@ class IbvsCommand:
     theta_ref: float
     psi_ref: float
     f_bar_T: float
+
+
+class IbvsBatchLaw(NamedTuple):
+    """The compiled kernels of an image-feature law over K vehicles (module docstring).
+
+    Attributes:
+        evaluate: ``evaluate(t, XC, Y, REF, P, CMD, XCD, active)`` writes the command
+            rows ``CMD`` and the state derivatives ``XCD`` of every active vehicle
+            (``active`` (K,) bool; False: frozen, rows untouched).
+    """
+
+    evaluate: Callable
+
+
+@njit(cache=True)
+def _law(xc, y, ref, prm, cmd, xcd):
+    """Eqs. 3.2-3.28 at one vehicle: writes the command row ``cmd`` and ``xcd`` = d xc/dt.
+
+    Args:
+        xc: (10,) state; y: (IBVS_MEAS_SIZE,) measurement; ref: (IBVS_REF_SIZE,)
+        reference; prm: (IBVS_P_SIZE,) parameters (module docstring).
+    """
+    g = IBVS_P_GAINS
+    K_psi, lh1, lh2, kh, gh, bh = prm[g], prm[g + 1], prm[g + 2], prm[g + 3], prm[g + 4], prm[g + 5]
+    ll1, ll2, kl, gl, bl = prm[g + 6], prm[g + 7], prm[g + 8], prm[g + 9], prm[g + 10]
+    k1y, k2y, k3y = prm[g + 11], prm[g + 12], prm[g + 13]
+    k1f, k2f, k3f = prm[g + 14], prm[g + 15], prm[g + 16]
+    k1t, k2t, k3t = prm[g + 17], prm[g + 18], prm[g + 19]
+    lim = prm[IBVS_P_ANGLE_LIMIT]
+    e_psi = y[IBVS_MEAS_S]
+    e_h = y[IBVS_MEAS_S + 1] - 1.0
+    e_l = y[IBVS_MEAS_S + 2]
+    eh_hat, vh_hat, xi_h = xc[_EH], xc[_VH], xc[_XH]
+    el_hat, vl_hat, xi_l = xc[_EL], xc[_VL], xc[_XL]
+    phi_o, theta_o = y[IBVS_MEAS_ETA_OUTER], y[IBVS_MEAS_ETA_OUTER + 1]
+
+    # height: observer eq. 3.4, control eq. 3.6
+    D_h_hat = xi_h - 2.0 * bh * e_h
+    f_bar = kh * (vh_hat - (lh2 + gh) * e_h + lh2 * eh_hat) + D_h_hat
+    f_T = f_bar / (math.cos(phi_o) * math.cos(theta_o))
+    f_T = min(1.0, max(0.0, f_T))
+    # lateral: observer eq. 3.8 (D_l_hat algebraic), control eq. 3.10
+    D_l_hat = xi_l + 2.0 * bl * e_l
+    arg = math.cos(theta_o) * (-kl * (vl_hat - (ll2 + gl) * e_l + ll2 * el_hat) + D_l_hat)
+    phi_ref = min(lim, max(-lim, math.atan(arg)))
+    theta_ref = min(lim, max(-lim, ref[IBVS_REF_THETA]))
+    psi_ref = -K_psi * xc[_IPSI]  # eq. 3.2
+
+    # inner loop: eqs. 3.21, 3.28, 3.27
+    e_phi = y[IBVS_MEAS_ETA] - phi_ref
+    e_theta = y[IBVS_MEAS_ETA + 1] - theta_ref
+    e_yaw = wrap(y[IBVS_MEAS_ETA + 2] - psi_ref)
+    dphi, dtheta, dpsi = y[IBVS_MEAS_ETA_DOT], y[IBVS_MEAS_ETA_DOT + 1], y[IBVS_MEAS_ETA_DOT + 2]
+    cmd[IBVS_CMD_F_T] = f_T
+    cmd[IBVS_CMD_TAU] = -(k3f / k2f) * dphi - (k3f / k1f) * e_phi - k3f * xc[_IPHI]
+    cmd[IBVS_CMD_TAU + 1] = -(k3t / k2t) * dtheta - (k3t / k1t) * e_theta - k3t * xc[_ITH]
+    cmd[IBVS_CMD_TAU + 2] = -(k3y / k2y) * dpsi - (k3y / k1y) * e_yaw - k3y * xc[_IYAW]
+    cmd[IBVS_CMD_PHI_REF] = phi_ref
+    cmd[IBVS_CMD_THETA_REF] = theta_ref
+    cmd[IBVS_CMD_PSI_REF] = psi_ref
+    cmd[IBVS_CMD_F_BAR] = f_bar
+
+    xcd[_EH] = -vh_hat + lh1 * (e_h - eh_hat)
+    xcd[_VH] = -lh1 * lh2 * (e_h - eh_hat)
+    xcd[_XH] = -bh * ((gh - lh2) * e_h + lh2 * eh_hat + vh_hat)
+    xcd[_EL] = -vl_hat + ll1 * (e_l - el_hat)
+    xcd[_VL] = -ll1 * ll2 * (e_l - el_hat)
+    xcd[_XL] = bl * ((gl - ll2) * e_l + ll2 * el_hat + vl_hat)
+    xcd[_IPSI] = e_psi
+    xcd[_IPHI] = e_phi
+    xcd[_ITH] = e_theta
+    xcd[_IYAW] = e_yaw
+
+
+@njit(cache=True)
+def evaluate(t, XC, Y, REF, P, CMD, XCD, active):
+    """The batch kernel (``IbvsBatchLaw.evaluate``): ``_law`` on every active vehicle."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            _law(XC[k], Y[k], REF[k], P[k], CMD[k], XCD[k])
+
+
+#: The kernels of the law (the same object for every instance).
+BATCH_LAW = IbvsBatchLaw(evaluate=evaluate)
+
+_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
+
+
+def ibvs_measurement_row(y: IbvsMeasurement, out: np.ndarray | None = None) -> np.ndarray:
+    """``y`` as an (IBVS_MEAS_SIZE,) measurement row."""
+    out = np.empty(IBVS_MEAS_SIZE) if out is None else out
+    out[IBVS_MEAS_S : IBVS_MEAS_S + 3] = y.s
+    out[IBVS_MEAS_ETA_OUTER : IBVS_MEAS_ETA_OUTER + 3] = y.eta_outer
+    out[IBVS_MEAS_ETA : IBVS_MEAS_ETA + 3] = y.eta
+    out[IBVS_MEAS_ETA_DOT : IBVS_MEAS_ETA_DOT + 3] = y.eta_dot
+    return out
+
+
+def ibvs_command_from_row(row: np.ndarray) -> IbvsCommand:
+    """The ``IbvsCommand`` of an (IBVS_CMD_SIZE,) command row (copies)."""
+    return IbvsCommand(
+        f_T=float(row[IBVS_CMD_F_T]),
+        tau_frd=row[IBVS_CMD_TAU : IBVS_CMD_TAU + 3].copy(),
+        phi_ref=float(row[IBVS_CMD_PHI_REF]),
+        theta_ref=float(row[IBVS_CMD_THETA_REF]),
+        psi_ref=float(row[IBVS_CMD_PSI_REF]),
+        f_bar_T=float(row[IBVS_CMD_F_BAR]),
+    )
 
 
 def gain_condition_violations(
@@ -262,8 +422,22 @@ class IbvsController(ImageFeatureController):
                     msgs += [m for m in gain_condition_violations(self.gains, **kw) if "b_" in m]
         for m in dict.fromkeys(msgs):
             warnings.warn(f"ibvs gains violate Theorem 3.2.1: {m}", IbvsGainWarning, stacklevel=2)
-        g = self.gains
-        self._p = tuple(float(g[k]) for k in DEFAULT_GAINS)
+        row = np.empty(IBVS_P_SIZE)
+        row[IBVS_P_GAINS : IBVS_P_GAINS + len(DEFAULT_GAINS)] = [
+            float(self.gains[k]) for k in DEFAULT_GAINS
+        ]
+        row[IBVS_P_ANGLE_LIMIT] = self.angle_limit
+        row.flags.writeable = False
+        self._params = row
+
+    # ------------------------------------------------------------------ batch
+    def batch_law(self) -> IbvsBatchLaw:
+        """The law's kernels (the same object for every instance)."""
+        return BATCH_LAW
+
+    def params(self) -> np.ndarray:
+        """The parameter row (IBVS_P_SIZE,), read-only (module docstring)."""
+        return self._params
 
     # ------------------------------------------------------------------ state
     def x0(self, y0: IbvsMeasurement | None = None) -> np.ndarray:
@@ -279,73 +453,42 @@ class IbvsController(ImageFeatureController):
         return x
 
     def estimates(self, xc: np.ndarray, y: IbvsMeasurement | None = None) -> dict:
-        """ê, v̂, D̂ for height and lateral (D̂ needs the current features y)."""
+        """ê, v̂, D̂ for height and lateral (D̂ needs the current features y), and psi*.
+
+        ``xc`` is one state (10,) (the values are floats) or a history (N, 10) (the
+        values are (N,) arrays); ``y.s`` is then (3,) or (N, 3).
+        """
         g = self.gains
-        e_h = 0.0 if y is None else float(y.s[1]) - 1.0
-        e_l = 0.0 if y is None else float(y.s[2])
-        return {
-            "e_h_hat": float(xc[_EH]),
-            "v_h_hat": float(xc[_VH]),
-            "D_h_hat": float(xc[_XH] - 2.0 * g["beta_h"] * e_h),
-            "e_l_hat": float(xc[_EL]),
-            "v_l_hat": float(xc[_VL]),
-            "D_l_hat": float(xc[_XL] + 2.0 * g["beta_l"] * e_l),
-            "psi_ref": float(-g["K_psi"] * xc[_IPSI]),
+        xc = np.asarray(xc, dtype=float)
+        if xc.shape[-1:] != (_N_XC,):
+            raise ConfigError(f"ibvs: xc must have shape (10,) or (N, 10), got {xc.shape}")
+        s = np.zeros(3) if y is None else np.asarray(y.s, dtype=float)
+        e_h = 0.0 if y is None else s[..., 1] - 1.0
+        e_l = 0.0 if y is None else s[..., 2]
+        out = {
+            "e_h_hat": xc[..., _EH],
+            "v_h_hat": xc[..., _VH],
+            "D_h_hat": xc[..., _XH] - 2.0 * g["beta_h"] * e_h,
+            "e_l_hat": xc[..., _EL],
+            "v_l_hat": xc[..., _VL],
+            "D_l_hat": xc[..., _XL] + 2.0 * g["beta_l"] * e_l,
+            "psi_ref": -g["K_psi"] * xc[..., _IPSI],
         }
+        if xc.ndim == 1:
+            return {k: float(v) for k, v in out.items()}
+        return {k: np.broadcast_to(v, xc.shape[:-1]).copy() for k, v in out.items()}
 
     # ------------------------------------------------------------------ laws
     def evaluate(
         self, t: float, xc: np.ndarray, y: IbvsMeasurement, r: IbvsReference
     ) -> tuple[np.ndarray, IbvsCommand]:
-        """State derivative and command at once (shares the intermediate terms)."""
-        (K_psi, lh1, lh2, kh, gh, bh, ll1, ll2, kl, gl, bl,
-         k1y, k2y, k3y, k1f, k2f, k3f, k1t, k2t, k3t) = self._p  # fmt: skip
-        e_psi = float(y.s[0])
-        e_h = float(y.s[1]) - 1.0
-        e_l = float(y.s[2])
-        eh_hat, vh_hat, xi_h = float(xc[_EH]), float(xc[_VH]), float(xc[_XH])
-        el_hat, vl_hat, xi_l = float(xc[_EL]), float(xc[_VL]), float(xc[_XL])
-        phi_o, theta_o = float(y.eta_outer[0]), float(y.eta_outer[1])
-
-        # height: observer eq. 3.4, control eq. 3.6
-        D_h_hat = xi_h - 2.0 * bh * e_h
-        f_bar = kh * (vh_hat - (lh2 + gh) * e_h + lh2 * eh_hat) + D_h_hat
-        f_T = f_bar / (math.cos(phi_o) * math.cos(theta_o))
-        f_T = min(1.0, max(0.0, f_T))
-        # lateral: observer eq. 3.8 (D_l_hat algebraic), control eq. 3.10
-        D_l_hat = xi_l + 2.0 * bl * e_l
-        arg = math.cos(theta_o) * (-kl * (vl_hat - (ll2 + gl) * e_l + ll2 * el_hat) + D_l_hat)
-        lim = self.angle_limit
-        phi_ref = min(lim, max(-lim, math.atan(arg)))
-        theta_ref = min(lim, max(-lim, float(r.theta)))
-        psi_ref = -K_psi * float(xc[_IPSI])  # eq. 3.2
-
-        # inner loop: eqs. 3.21, 3.28, 3.27
-        phi, theta, psi = float(y.eta[0]), float(y.eta[1]), float(y.eta[2])
-        dphi, dtheta, dpsi = float(y.eta_dot[0]), float(y.eta_dot[1]), float(y.eta_dot[2])
-        e_phi = phi - phi_ref
-        e_theta = theta - theta_ref
-        e_yaw = wrap_angle(psi - psi_ref)
-        tau = np.array(
-            [
-                -(k3f / k2f) * dphi - (k3f / k1f) * e_phi - k3f * float(xc[_IPHI]),
-                -(k3t / k2t) * dtheta - (k3t / k1t) * e_theta - k3t * float(xc[_ITH]),
-                -(k3y / k2y) * dpsi - (k3y / k1y) * e_yaw - k3y * float(xc[_IYAW]),
-            ]
-        )
-        xdot = np.array(
-            [
-                -vh_hat + lh1 * (e_h - eh_hat),
-                -lh1 * lh2 * (e_h - eh_hat),
-                -bh * ((gh - lh2) * e_h + lh2 * eh_hat + vh_hat),
-                -vl_hat + ll1 * (e_l - el_hat),
-                -ll1 * ll2 * (e_l - el_hat),
-                bl * ((gl - ll2) * e_l + ll2 * el_hat + vl_hat),
-                e_psi,
-                e_phi,
-                e_theta,
-                e_yaw,
-            ]
-        )
-        cmd = IbvsCommand(f_T, tau, phi_ref, theta_ref, psi_ref, f_bar)
-        return xdot, cmd
+        """State derivative and command at once: the batch kernel at K = 1."""
+        XC = np.array(xc, dtype=float).reshape(1, -1)
+        if XC.shape != (1, _N_XC):
+            raise ConfigError(f"ibvs: xc must have shape (10,), got {np.shape(xc)}")
+        Y = ibvs_measurement_row(y).reshape(1, -1)
+        REF = np.array([[float(r.theta)]])
+        CMD = np.empty((1, IBVS_CMD_SIZE))
+        XCD = np.empty_like(XC)
+        evaluate(float(t), XC, Y, REF, self._params.reshape(1, -1), CMD, XCD, _ACTIVE_ONE)
+        return XCD[0], ibvs_command_from_row(CMD[0])

@@ -7,14 +7,22 @@ import warnings
 
 import numpy as np
 import pytest
+from kernel_subprocess import assert_compiled_equals_python
 
 from controllers.ibvs import (
+    BATCH_LAW,
     DEFAULT_GAINS,
+    IBVS_CMD_SIZE,
+    IBVS_P_ANGLE_LIMIT,
+    IBVS_P_GAINS,
+    IBVS_P_SIZE,
     IbvsController,
     IbvsGainWarning,
     IbvsMeasurement,
     IbvsReference,
     gain_condition_violations,
+    ibvs_command_from_row,
+    ibvs_measurement_row,
     inner_loop_poles,
     outer_closed_loop,
     outer_closed_loop_z,
@@ -321,3 +329,109 @@ def test_x0_sets_initial_disturbance_estimates():
     est = c.estimates(c.x0(y0), y0)
     assert est["D_h_hat"] == pytest.approx(0.731) and est["D_l_hat"] == pytest.approx(0.171)
     assert est["e_h_hat"] == 0.0 and est["v_l_hat"] == 0.0
+
+
+# --- the batch kernel -------------------------------------------------------------------
+def _random_rows(rng, K):
+    """(XC, Y, REF): states, measurements (yaw near +-pi to exercise the wrap), pitches."""
+    XC = rng.normal(0.0, 0.5, (K, 10))
+    Y = np.empty((K, 12))
+    Y[:, 0:3] = rng.normal(0.0, 0.3, (K, 3)) + [0.0, 1.0, 0.0]
+    Y[:, 3:6] = rng.normal(0.0, 0.3, (K, 3))
+    Y[:, 6:9] = rng.normal(0.0, 1.0, (K, 3)) * [0.3, 0.3, 3.2]
+    Y[:, 9:12] = rng.normal(0.0, 1.0, (K, 3))
+    return XC, Y, rng.normal(0.0, 0.5, (K, 1))
+
+
+_IBVS_SCRIPT = r"""
+import warnings
+import numpy as np
+from controllers.ibvs import BATCH_LAW, DEFAULT_GAINS, IbvsController
+rng = np.random.default_rng(9)
+K = 200
+warnings.simplefilter("ignore")
+ctls = [IbvsController(gains={k: v * rng.uniform(0.5, 2.0) for k, v in DEFAULT_GAINS.items()},
+                       angle_limit_rad=rng.uniform(0.2, 1.2)) for _ in range(K)]
+P = np.array([c.params() for c in ctls])
+XC = rng.normal(0.0, 0.5, (K, 10))
+Y = np.empty((K, 12))
+Y[:, 0:3] = rng.normal(0.0, 0.3, (K, 3)) + [0.0, 1.0, 0.0]
+Y[:, 3:6] = rng.normal(0.0, 0.3, (K, 3))
+Y[:, 6:9] = rng.normal(0.0, 1.0, (K, 3)) * [0.3, 0.3, 3.2]
+Y[:, 9:12] = rng.normal(0.0, 1.0, (K, 3))
+REF = rng.normal(0.0, 0.5, (K, 1))
+CMD, XCD = np.empty((K, 8)), np.empty((K, 10))
+BATCH_LAW.evaluate(0.0, XC, Y, REF, P, CMD, XCD, np.ones(K, dtype=np.bool_))
+dump(cmd=CMD, xcd=XCD, P=P)
+"""
+
+
+def test_compiled_and_plain_python_kernel_agree_bitwise():
+    out = assert_compiled_equals_python(_IBVS_SCRIPT)
+    cmd, P = out["cmd"], out["P"]
+    assert cmd.shape == (200, IBVS_CMD_SIZE)
+    # every clamp is exercised both ways: thrust at 0 and 1 and between, roll and pitch refs
+    f_T = cmd[:, 0]
+    assert (f_T == 0.0).any() and (f_T == 1.0).any() and ((f_T > 0) & (f_T < 1)).any()
+    lim = P[:, IBVS_P_ANGLE_LIMIT]
+    for col in (4, 5):
+        assert (np.abs(cmd[:, col]) == lim).any() and (np.abs(cmd[:, col]) < lim).any()
+
+
+def test_batch_of_seven_gain_sets_equals_seven_single_calls_bitwise():
+    rng = np.random.default_rng(13)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", IbvsGainWarning)
+        ctls = [IbvsController(gains={k: v * rng.uniform(0.5, 2.0)
+                                      for k, v in DEFAULT_GAINS.items()},
+                               angle_limit_rad=rng.uniform(0.2, 1.2)) for _ in range(7)]
+    P = np.array([c.params() for c in ctls])
+    assert len({row.tobytes() for row in P}) == 7 and P.shape == (7, IBVS_P_SIZE)
+    for _ in range(5):
+        XC, Y, REF = _random_rows(rng, 7)
+        CMD, XCD = np.full((7, IBVS_CMD_SIZE), np.nan), np.full((7, 10), np.nan)
+        active = np.ones(7, dtype=np.bool_)
+        active[4] = False
+        BATCH_LAW.evaluate(0.0, XC, Y, REF, P, CMD, XCD, active)
+        for k, c in enumerate(ctls):
+            if not active[k]:
+                assert np.isnan(CMD[k]).all() and np.isnan(XCD[k]).all()
+                continue
+            y = IbvsMeasurement(Y[k, 0:3], Y[k, 3:6], Y[k, 6:9], Y[k, 9:12])
+            np.testing.assert_array_equal(ibvs_measurement_row(y), Y[k])
+            xcd, cmd = c.evaluate(0.0, XC[k], y, IbvsReference(float(REF[k, 0])))
+            np.testing.assert_array_equal(XCD[k], xcd)
+            np.testing.assert_array_equal(
+                [cmd.f_T, *cmd.tau_frd, cmd.phi_ref, cmd.theta_ref, cmd.psi_ref, cmd.f_bar_T],
+                CMD[k])
+            back = ibvs_command_from_row(CMD[k])
+            assert (back.f_T, back.psi_ref, back.f_bar_T) == (cmd.f_T, cmd.psi_ref, cmd.f_bar_T)
+
+
+def test_params_row_layout():
+    c = IbvsController(gains={"k_h": 0.5}, angle_limit_rad=0.3)
+    p = c.params()
+    assert c.batch_law() is BATCH_LAW
+    np.testing.assert_array_equal(p[IBVS_P_GAINS:IBVS_P_GAINS + 20],
+                                  [c.gains[k] for k in DEFAULT_GAINS])
+    assert p[IBVS_P_GAINS + list(DEFAULT_GAINS).index("k_h")] == 0.5
+    assert p[IBVS_P_ANGLE_LIMIT] == 0.3
+    with pytest.raises(ValueError):
+        p[0] = 1.0
+
+
+def test_estimates_of_a_history_equal_those_of_each_sample():
+    rng = np.random.default_rng(4)
+    c = IbvsController()
+    XC, Y, _ = _random_rows(rng, 30)
+    hist = c.estimates(XC, IbvsMeasurement(Y[:, 0:3], Y[:, 3:6], Y[:, 6:9], Y[:, 9:12]))
+    no_y = c.estimates(XC)
+    for i in range(30):
+        one = c.estimates(XC[i], _meas(Y[i, 0:3]))
+        assert set(one) == set(hist)
+        for k, v in one.items():
+            assert isinstance(v, float) and hist[k].shape == (30,) and hist[k][i] == v
+            assert no_y[k].shape == (30,) and no_y[k][i] == c.estimates(XC[i])[k]
+    assert hist["D_h_hat"][0] != no_y["D_h_hat"][0]  # the features enter D_hat
+    with pytest.raises(ConfigError, match="xc must have shape"):
+        c.estimates(np.zeros(9))
