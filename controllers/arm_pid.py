@@ -263,8 +263,9 @@ class ArmPID:
         ALPHA_DOT = np.array(arm_state.alpha_dot, dtype=float).reshape(1, -1)
         AREF = arm_reference_row(ref).reshape(1, -1)
         TAU, XAD = np.empty_like(XA), np.empty_like(XA)
-        evaluate(float(t), XA, ALPHA, ALPHA_DOT, AREF, self._params.reshape(1, -1), TAU, XAD,
-                 _ACTIVE_ONE)  # fmt: skip
+        BATCH_LAW.evaluate(
+            float(t), XA, ALPHA, ALPHA_DOT, AREF, self._params.reshape(1, -1), TAU, XAD, _ACTIVE_ONE
+        )
         return XAD[0], TAU[0]
 
     def derivative(self, t: float, xc: np.ndarray, arm_state: ArmState, alpha_ref) -> np.ndarray:
@@ -286,7 +287,7 @@ class ArmPID:
         if XA.shape != (self.n_arm,):
             raise ConfigError(f"arm_pid: xc must have shape ({self.n_arm},), got {XA.shape}")
         XA = XA.reshape(1, -1)
-        project(float(t), XA, self._params.reshape(1, -1), _ACTIVE_ONE)
+        BATCH_LAW.project(float(t), XA, self._params.reshape(1, -1), _ACTIVE_ONE)
         return XA[0]
 
     # --- helpers ------------------------------------------------------------------

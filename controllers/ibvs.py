@@ -490,5 +490,5 @@ class IbvsController(ImageFeatureController):
         REF = np.array([[float(r.theta)]])
         CMD = np.empty((1, IBVS_CMD_SIZE))
         XCD = np.empty_like(XC)
-        evaluate(float(t), XC, Y, REF, self._params.reshape(1, -1), CMD, XCD, _ACTIVE_ONE)
+        BATCH_LAW.evaluate(float(t), XC, Y, REF, self._params.reshape(1, -1), CMD, XCD, _ACTIVE_ONE)
         return XCD[0], ibvs_command_from_row(CMD[0])
