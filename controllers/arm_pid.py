@@ -111,7 +111,7 @@ class ArmBatchLaw(NamedTuple):
 
 
 # --- the law, once ------------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _law(xa, alpha, alpha_dot, aref, prm, tau, xad):
     """The PID law of the module docstring at one arm; writes ``tau`` and ``xad`` (n,)."""
     n = xa.shape[0]

@@ -271,7 +271,7 @@ def attitude_error(R: np.ndarray, R_d: np.ndarray) -> tuple[float, np.ndarray]:
 
 
 # --- the law, once -----------------------------------------------------------------------
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _law(y, ref, prm, cmd):
     """The law of the module docstring at one vehicle; writes (f, M) into ``cmd``.
 

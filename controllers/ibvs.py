@@ -188,7 +188,7 @@ class IbvsBatchLaw(NamedTuple):
     evaluate: Callable
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _law(xc, y, ref, prm, cmd, xcd):
     """Eqs. 3.2-3.28 at one vehicle: writes the command row ``cmd`` and ``xcd`` = d xc/dt.
 
