@@ -54,7 +54,7 @@ import numpy as np
 
 from controllers.base import ImageFeatureController
 from controllers.gains import resolve_gains
-from uam_pin.errors import ConfigError
+from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
 from uam_pin.rotations import wrap
 
@@ -461,7 +461,7 @@ class IbvsController(ImageFeatureController):
         g = self.gains
         xc = np.asarray(xc, dtype=float)
         if xc.shape[-1:] != (_N_XC,):
-            raise ConfigError(f"ibvs: xc must have shape (10,) or (N, 10), got {xc.shape}")
+            raise InputError(f"ibvs: xc must have shape (10,) or (N, 10), got {xc.shape}")
         s = np.zeros(3) if y is None else np.asarray(y.s, dtype=float)
         e_h = 0.0 if y is None else s[..., 1] - 1.0
         e_l = 0.0 if y is None else s[..., 2]
@@ -485,7 +485,7 @@ class IbvsController(ImageFeatureController):
         """State derivative and command at once: the batch kernel at K = 1."""
         XC = np.array(xc, dtype=float).reshape(1, -1)
         if XC.shape != (1, _N_XC):
-            raise ConfigError(f"ibvs: xc must have shape (10,), got {np.shape(xc)}")
+            raise InputError(f"ibvs: xc must have shape (10,), got {np.shape(xc)}")
         Y = ibvs_measurement_row(y).reshape(1, -1)
         REF = np.array([[float(r.theta)]])
         CMD = np.empty((1, IBVS_CMD_SIZE))

@@ -27,7 +27,7 @@ from controllers.ibvs import (
     outer_closed_loop,
     outer_closed_loop_z,
 )
-from uam_pin.errors import ConfigError
+from uam_pin.errors import ConfigError, InputError
 
 # true parameters of Sec. 3.3 from their definitions (below eqs. 3.3, 3.7)
 M, K_T, X3S, LAM, EPS = 2.3, 37.6, 6.0, 415.0, 0.01
@@ -433,5 +433,7 @@ def test_estimates_of_a_history_equal_those_of_each_sample():
             assert isinstance(v, float) and hist[k].shape == (30,) and hist[k][i] == v
             assert no_y[k].shape == (30,) and no_y[k][i] == c.estimates(XC[i])[k]
     assert hist["D_h_hat"][0] != no_y["D_h_hat"][0]  # the features enter D_hat
-    with pytest.raises(ConfigError, match="xc must have shape"):
+    with pytest.raises(InputError, match="xc must have shape"):
         c.estimates(np.zeros(9))
+    with pytest.raises(InputError, match="xc must have shape"):
+        c.evaluate(0.0, np.zeros(9), _meas(Y[0, 0:3]), IbvsReference())
