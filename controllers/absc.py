@@ -64,6 +64,14 @@ State layout ``xc`` (23,): ``[w = a_hat u, a_hat, d_f_hat (3), J_v_hat (6), d_ta
 filter (6: filtered omega_d, filtered omega_d_dot), proj_a_time, proj_u_time,
 proj_d_time]``.
 Reads only the vehicle state, never the arm or the truth.
+
+Kernels (issue 12, one implementation): the per-vehicle law is :func:`_law` (compiled,
+on row views); :func:`evaluate`, :func:`project` and :func:`lyapunov` are its batch
+kernels over K vehicles (``BATCH_LAW``), and the ``ABSC`` object is their K = 1 view.
+Parameter row (``ABSC.params``, (51,) float64): the head of
+``controllers/adaptive_backstepping.py`` (columns 0:46, ``AB_*``), then
+``46 gamma4``, ``47 w_n^2`` [1/s^2], ``48 2 zeta w_n`` [1/s], ``49 max_value``,
+``50 max_rate`` (the differentiator's ``lowpass_accel`` arguments; inf = no limit).
 """
 
 from __future__ import annotations
@@ -73,14 +81,68 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers import backstepping_common as bc
-from controllers.adaptive_backstepping import AdaptiveBackstepping
-from controllers.filters import LowPassDifferentiator
+from controllers.adaptive_backstepping import (
+    AB_A_HAT_MAX,
+    AB_A_HAT_MIN,
+    AB_D_F_MAX,
+    AB_K1,
+    AB_K2,
+    AB_K3,
+    AB_K4,
+    AB_K_BAR,
+    AB_K_DF,
+    AB_K_PSI1,
+    AB_LAMBDA,
+    AB_PROJECTION,
+    AB_SIZE,
+    AB_U_MAX,
+    AB_U_MIN,
+    XC_D_F,
+    XC_D_TAU,
+    XC_J_V,
+    XC_VARIANT,
+    AdaptiveBackstepping,
+    a_hat_u,
+    estimation_energy,
+    inertia_and_torque_rates,
+    project_estimates,
+    write_flags,
+)
+from controllers.backstepping_common import (
+    cross_term_z3,
+    mass_and_thrust_rates,
+    mat_t_vec,
+    mat_vec,
+    nominal_rates,
+    omega_d_dot_absc,
+    omega_d_position,
+    omega_d_yaw,
+    position_terms,
+    project_box3,
+    rotation_of,
+    vec3,
+    yaw_row,
+)
+from controllers.base import BatchLaw
+from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
-from controllers.regressors import Jv_from_J, Phi, Psi
-from uam_pin.rotations import wrap_angle
-from uam_pin.types import Reference, Truth, VehicleState
+from controllers.regressors import regressor_entries, regressor_times
+from uam_pin.jit import njit
+from uam_pin.rotations import dot3, wrap
+from uam_pin.types import (
+    CMD_SIZE,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    STATE_ETA,
+    STATE_OMEGA,
+    TRUTH_J,
+    Reference,
+    Truth,
+    VehicleState,
+)
 
-__all__ = ["ABSC", "DEFAULT_GAINS"]
+__all__ = ["ABSC", "DEFAULT_GAINS", "BATCH_LAW", "evaluate", "project", "lyapunov"]
 
 #: Table 5.1 (k_psi2 unused by this design). Gamma is diag (6,), k4 diag (3,).
 DEFAULT_GAINS: dict[str, object] = {
@@ -89,6 +151,148 @@ DEFAULT_GAINS: dict[str, object] = {
     "k4": np.full(3, bc.TABLE_5_1["k4"]),
     "gamma4": 1.0,
 }
+
+#: Parameter columns after the shared head (module docstring).
+P_GAMMA4, P_FILTER, P_SIZE = AB_SIZE, AB_SIZE + 1, AB_SIZE + 5
+#: The differentiator's state: filtered omega_d (3), filtered omega_d_dot (3).
+XC_FILTER = XC_VARIANT
+
+
+@njit(cache=True)
+def _law(t, xc, y, ref, tr, p, cmd, xcd):
+    """ABSC at one vehicle (module docstring): writes ``cmd`` and ``xcd``, returns its terms.
+
+    Returns:
+        (z1, z2, z3, sigma1, sigma2, s, z_psi, m, omega_d, omega_d_dot (filtered), d_au,
+        d_f_hat_dot, z4, a_hat, u), 3-vectors as tuples.
+    """
+    k1, k2, k3, k_df = p[AB_K1], p[AB_K2], p[AB_K3], p[AB_K_DF]
+    proj = p[AB_PROJECTION] != 0.0
+    a_hat, u = a_hat_u(xc, p)
+    au = a_hat * u
+    R = rotation_of(y)
+    omega = vec3(y, STATE_OMEGA)
+    z1, z2, z3, sigma1, sigma2, s = position_terms(y, ref, R, au, vec3(xc, XC_D_F), k1, k2, k3,
+                                                   k_df)
+    RTs = mat_t_vec(R, s)
+    a_dot, d_au, act_a, act_u = mass_and_thrust_rates(
+        p[AB_LAMBDA], sigma2, (R[2], R[5], R[8]), RTs[2], a_hat, u, p[AB_A_HAT_MIN],
+        p[AB_A_HAT_MAX], p[AB_U_MIN], p[AB_U_MAX], proj,
+    )  # eqs. 5.21 (5.62) and 5.15 (5.64)
+    d_f_dot, act_df = project_box3(
+        vec3(xc, XC_D_F), (k_df * sigma2[0], k_df * sigma2[1], k_df * sigma2[2]), p[AB_D_F_MAX],
+        proj,
+    )  # eq. 5.21
+    wd1, wd2 = omega_d_position(R, au, s)  # eqs. 5.18, 5.19
+    m = yaw_row(y[STATE_ETA], y[STATE_ETA + 1])
+    z_psi = wrap(y[STATE_ETA + 2] - ref[REF_PSI])
+    omega_d = (wd1, wd2, omega_d_yaw(m, -p[AB_K_PSI1] * z_psi + ref[REF_PSI_DOT], wd2))  # 5.38
+    omega_d_dot = vec3(xc, XC_FILTER + 3)  # filtered numerical derivative (Remark 3)
+    z4 = (omega[0] - omega_d[0], omega[1] - omega_d[1], omega[2] - omega_d[2])
+    Y = regressor_entries(omega, omega_d_dot)
+    YJ = regressor_times(Y, xc[XC_J_V:XC_J_V + 6])
+    cz = cross_term_z3(R, au, z3)
+    gamma4 = p[P_GAMMA4]
+    for i in range(3):  # eq. 5.41
+        cmd[1 + i] = (-(z_psi * m[i] + cz[i]) / gamma4 - p[AB_K4 + i] * z4[i] + YJ[i]
+                      - xc[XC_D_TAU + i])
+    cmd[0] = u
+    xcd[0] = d_au
+    xcd[1] = a_dot
+    xcd[XC_D_F], xcd[XC_D_F + 1], xcd[XC_D_F + 2] = d_f_dot
+    act_d = inertia_and_torque_rates(xc, p, Y, z4, xcd)  # eq. 5.33, projected
+    w2, two_zw, max_value, max_rate = p[P_FILTER], p[P_FILTER + 1], p[P_FILTER + 2], p[P_FILTER + 3]
+    for i in range(3):  # the differentiator of omega_d (controllers/filters.py)
+        xcd[XC_FILTER + i] = xc[XC_FILTER + 3 + i]
+        xcd[XC_FILTER + 3 + i] = lowpass_accel(xc[XC_FILTER + i], xc[XC_FILTER + 3 + i],
+                                               omega_d[i], w2, two_zw, max_value, max_rate)
+    write_flags(xcd, act_a, act_u, act_df or act_d)
+    return (z1, z2, z3, sigma1, sigma2, s, z_psi, m, omega_d, omega_d_dot, d_au, d_f_dot, z4,
+            a_hat, u)
+
+
+@njit(cache=True)
+def _omega_d_dot_model(y, ref, p, tm, delta):
+    """The algebraic omega_d_dot (eq. 5.54) of the law's terms ``tm``, with ``ds/dt = s_bar +
+    k_bar delta`` (eq. 5.55): the exact derivative for the true ``delta = -a_tilde u R e3 +
+    d_f_tilde``, the model-predicted one for ``delta = 0``."""
+    z1, z2, z3, s, omega_d, d_au, d_f_dot, a_hat, u = (tm[0], tm[1], tm[2], tm[5], tm[8], tm[10],
+                                                        tm[11], tm[13], tm[14])
+    R = rotation_of(y)
+    omega = vec3(y, STATE_OMEGA)
+    au = a_hat * u
+    s_bar = nominal_rates(z1, z2, z3, R, omega, au, d_au, d_f_dot, ref, p[AB_K1], p[AB_K2],
+                          p[AB_K3], p[AB_K_DF])
+    k_bar = p[AB_K_BAR]
+    s_dot = (s_bar[0] + k_bar * delta[0], s_bar[1] + k_bar * delta[1],
+             s_bar[2] + k_bar * delta[2])
+    return omega_d_dot_absc(R, omega, y[STATE_ETA], y[STATE_ETA + 1], au, d_au, s, s_dot, omega_d,
+                            ref[REF_PSI_DOT], ref[REF_PSI_DDOT], p[AB_K_PSI1])
+
+
+@njit(cache=True)
+def _filter_start(t, xc, y, ref, tr, p, cmd, xcd):
+    """(omega_d, its model-predicted rate) at the state: the differentiator's start (x0_for)."""
+    tm = _law(t, xc, y, ref, tr, p, cmd, xcd)
+    return tm[8], _omega_d_dot_model(y, ref, p, tm, (0.0, 0.0, 0.0))
+
+
+@njit(cache=True)
+def _lyapunov_terms(t, xc, y, ref, tr, p, cmd, xcd):
+    """(V_4psi, dissipation, exact omega_d_dot (eq. 5.55), rise z4^T J e, terms) at one vehicle.
+
+    ``dV/dt = -dissipation + rise`` exactly along the nominal closed loop (module docstring);
+    V is weighted by gamma4 as the torque is.
+    """
+    tm = _law(t, xc, y, ref, tr, p, cmd, xcd)
+    z1, z2, z3, z_psi, omega_d_dot, z4, a_hat, u = (tm[0], tm[1], tm[2], tm[6], tm[9], tm[12],
+                                                     tm[13], tm[14])
+    E_f, E_J, E_tau, a_tilde, d_f_tilde = estimation_energy(xc, tr, p, a_hat)
+    J = tr[TRUTH_J:TRUTH_J + 9]
+    gam = p[P_GAMMA4]
+    zz1, zz2, zz3 = dot3(z1, z1), dot3(z2, z2), dot3(z3, z3)
+    V = (0.5 * (zz1 + zz2 + zz3 + z_psi * z_psi) + E_f + gam * 0.5 * dot3(z4, mat_vec(J, z4))
+         + gam * E_tau + gam * E_J)
+    k4 = vec3(p, AB_K4)
+    diss = (p[AB_K1] * zz1 + p[AB_K2] * zz2 + p[AB_K3] * zz3
+            + gam * (k4[0] * z4[0] * z4[0] + k4[1] * z4[1] * z4[1] + k4[2] * z4[2] * z4[2])
+            + p[AB_K_PSI1] * z_psi * z_psi)
+    R = rotation_of(y)
+    au_t = -a_tilde * u
+    delta = (au_t * R[2] + d_f_tilde[0], au_t * R[5] + d_f_tilde[1], au_t * R[8] + d_f_tilde[2])
+    exact = _omega_d_dot_model(y, ref, p, tm, delta)
+    e = (omega_d_dot[0] - exact[0], omega_d_dot[1] - exact[1], omega_d_dot[2] - exact[2])
+    rise = gam * dot3(z4, mat_vec(J, e))
+    return V, diss, exact, rise, tm
+
+
+@njit(cache=True)
+def evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
+    """ABSC over K vehicles: writes ``CMD`` (K, CMD_SIZE) and ``XCD`` (K, 23) (``BatchLaw``)."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            _law(t, XC[k], Y[k], REF[k], TR[k], P[k], CMD[k], XCD[k])
+
+
+@njit(cache=True)
+def project(t, XC, P, active):
+    """Clip the estimates into their bounds after a step (RK4 overshoot), in place."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            project_estimates(XC[k], P[k])
+
+
+@njit(cache=True)
+def lyapunov(t, XC, Y, REF, TR, P, V, active):
+    """V_4psi of Theorem 5.3.1 (needs the true a, J, d_f, d_tau in ``TR``) into ``V`` (K,)."""
+    cmd = np.empty(CMD_SIZE)
+    xcd = np.empty(XC.shape[1])
+    for k in range(XC.shape[0]):
+        if active[k]:
+            V[k] = _lyapunov_terms(t, XC[k], Y[k], REF[k], TR[k], P[k], cmd, xcd)[0]
+
+
+BATCH_LAW = BatchLaw(evaluate, project, lyapunov)
 
 
 class _Terms(NamedTuple):
@@ -122,6 +326,8 @@ class ABSC(AdaptiveBackstepping):
     name = "absc"
     needs_truth = False
     n_variant = 6  # the omega_d differentiator: filtered omega_d, its rate
+    BATCH_LAW = BATCH_LAW
+    _law_kernel = staticmethod(_law)
 
     def __init__(
         self,
@@ -151,6 +357,9 @@ class ABSC(AdaptiveBackstepping):
             inertia_factor_max=inertia_factor_max,
         )
 
+    def _variant_params(self) -> list[float]:
+        return [self.gains["gamma4"], *self.filter.kernel_params]
+
     # ------------------------------------------------------------------ state
     def x0_for(self, t: float, y: VehicleState, r: Reference) -> np.ndarray:
         """x0 with the differentiator started at omega_d(t) and its model-predicted rate.
@@ -160,89 +369,27 @@ class ABSC(AdaptiveBackstepping):
         the transient of a zero initial state.
         """
         xc = self.x0()
-        tm = self.terms(t, xc, y, r)
-        rate0 = bc.omega_d_dot_absc(
-            y.R, y.omega, y.eta, *self.a_hat_u(xc), tm.d_au, tm.pt.s,
-            self._s_bar(tm, xc, y, r), tm.omega_d, tm.z_psi, r.psi_dot, r.psi_ddot,
-            self.gains["k_psi1"],
-        )
-        xc[14:20] = self.filter.x0(tm.omega_d, rate0)
+        XC, Y, REF, TR, P = self._rows(xc, y, r, None)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
+        omega_d, rate0 = _filter_start(float(t), XC[0], Y[0], REF[0], TR[0], P[0], cmd, xcd)
+        xc[XC_FILTER:XC_FILTER + 6] = self.filter.x0(np.array(omega_d), np.array(rate0))
         return xc
 
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
         """Estimates; ``omega_d`` / ``omega_d_dot`` are the differentiator's outputs."""
-        return {**super().estimates(xc), "omega_d": xc[14:17].copy(),
-                "omega_d_dot": xc[17:20].copy()}
+        xc = np.asarray(xc, dtype=float)
+        return {**super().estimates(xc), "omega_d": xc[..., XC_FILTER:XC_FILTER + 3].copy(),
+                "omega_d_dot": xc[..., XC_FILTER + 3:XC_FILTER + 6].copy()}
 
     # ------------------------------------------------------------------ laws
     def terms(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference) -> _Terms:
-        """Every intermediate quantity of the law at (t, xc, y, r) (cached for one call)."""
-        key = (t, xc.tobytes(), y.p.tobytes(), y.v.tobytes(), y.R.tobytes(), y.omega.tobytes())
-        if key == self._cache_key:
-            return self._cache_val
-        g = self.gains
-        k1, k2, k3, k_df = g["k1"], g["k2"], g["k3"], g["k_df"]
-        a_hat, u = self.a_hat_u(xc)
-        d_f_hat, J_v_hat, d_tau_hat, xf = xc[2:5], xc[5:11], xc[11:14], xc[14:20]
-        R, omega = y.R, y.omega
-        pt = bc.position_terms(y.p, y.v, R, a_hat, u, d_f_hat, r, k1, k2, k3, k_df)
-        RTs = R.T @ pt.s
-        a_dot, d_au, act_a, act_u = bc.mass_and_thrust_rates(
-            g["lambda"], pt.sigma2, R, RTs, a_hat, u, self.a_hat_min, self.a_hat_max,
-            self.u_min, self.u_max, self.projection,
-        )  # eqs. 5.21 (5.62) and 5.15 (5.64)
-        d_f_dot = k_df * pt.sigma2  # eq. 5.21
-        d_f_dot, act_df = bc.project_box(d_f_hat, d_f_dot, self.d_f_max, self.projection)
-        wd1, wd2 = bc.omega_d_position(R, a_hat, u, pt.s)  # eqs. 5.18, 5.19
-        eta = y.eta
-        m = bc.yaw_row(eta)
-        z_psi = wrap_angle(eta[2] - r.psi)
-        wd3 = bc.omega_d_yaw(m, -g["k_psi1"] * z_psi + r.psi_dot, wd2)  # eq. 5.38
-        omega_d = np.array([wd1, wd2, wd3])
-        omega_d_dot = xf[3:6]  # filtered numerical derivative (Remark 3)
-        z4 = omega - omega_d
-        Y = Phi(omega) + Psi(omega_d_dot)
-        tau = (
-            -(z_psi * m + bc.cross_term_z3(R, a_hat, u, pt.z3)) / g["gamma4"]
-            - g["k4"] * z4
-            + Y @ J_v_hat
-            - d_tau_hat
-        )  # eq. 5.41
-        xc_dot = np.empty(23)
-        xc_dot[0] = d_au
-        xc_dot[1] = a_dot
-        xc_dot[2:5] = d_f_dot
-        J_dot, act_J = bc.project_interval(
-            J_v_hat, -g["Gamma"] * (Y.T @ z4), self.J_v_lo, self.J_v_hi, self.projection
-        )
-        xc_dot[5:11] = J_dot  # eq. 5.33, projected into the inertia box
-        d_tau_dot, act_dt = bc.project_box(
-            d_tau_hat, g["k_dtau"] * z4, self.d_tau_max, self.projection
-        )
-        xc_dot[11:14] = d_tau_dot  # eq. 5.33
-        xc_dot[14:20] = self.filter.derivative(xf, omega_d)
-        xc_dot[20] = 1.0 if act_a else 0.0
-        xc_dot[21] = 1.0 if act_u else 0.0
-        xc_dot[22] = 1.0 if (act_df or act_dt or act_J) else 0.0
-        out = _Terms(pt, z_psi, m, omega_d, omega_d_dot.copy(), d_au, d_f_dot, z4, tau, xc_dot)
-        self._cache_key, self._cache_val = key, out
-        return out
-
-    def _s_bar(self, tm: _Terms, xc, y: VehicleState, r: Reference) -> np.ndarray:
-        g = self.gains
-        return bc.nominal_rates(
-            tm.pt, y.R, y.omega, *self.a_hat_u(xc), tm.d_au, tm.d_f_dot, r,
-            g["k1"], g["k2"], g["k3"], g["k_df"],
-        )
-
-    def derivative(self, t, xc, y, r, truth=None) -> np.ndarray:
-        return self.terms(t, xc, y, r).xc_dot.copy()
+        """Every intermediate quantity of the law at (t, xc, y, r) (the kernel's own terms)."""
+        tm, cmd, xcd = self._law_at(t, xc, y, r)
+        return _Terms(bc.PositionTerms.of(tm), float(tm[6]), np.array(tm[7]), np.array(tm[8]),
+                      np.array(tm[9]), float(tm[10]), np.array(tm[11]), np.array(tm[12]),
+                      cmd[1:4].copy(), xcd)
 
     # ------------------------------------------------------------------ Lyapunov
-    def lyapunov(self, t, xc, y, r, truth: Truth) -> float:
-        """V_4,psi of Theorem 5.3.1 (needs the true a, J, d_f, d_tau)."""
-        return self.lyapunov_terms(t, xc, y, r, truth)["V"]
-
     def lyapunov_terms(self, t, xc, y, r, truth: Truth) -> dict[str, object]:
         """V_4,psi, its dissipation, the exact omega_d_dot (eq. 5.55) and the rise rate z4^T J e.
 
@@ -252,38 +399,15 @@ class ABSC(AdaptiveBackstepping):
             ``z4^T J (omega_d_dot_filter - omega_d_dot_exact)``, so that
             ``dV/dt = -diss + rise`` exactly along the nominal closed loop.
         """
-        g = self.gains
-        tm = self.terms(t, xc, y, r)
-        pt = tm.pt
-        a_hat, u = self.a_hat_u(xc)
-        a_tilde = truth.a - a_hat
-        d_f_tilde = truth.d_f - xc[2:5]
-        J_v_tilde = Jv_from_J(truth.J) - xc[5:11]
-        d_tau_tilde = truth.d_tau - xc[11:14]
-        V = 0.5 * (pt.z1 @ pt.z1 + pt.z2 @ pt.z2 + pt.z3 @ pt.z3 + tm.z_psi**2)
-        V += a_tilde**2 / (2.0 * g["lambda"]) + d_f_tilde @ d_f_tilde / (2.0 * g["k_df"])
-        gam = g["gamma4"]
-        V += gam * 0.5 * tm.z4 @ (truth.J @ tm.z4)
-        V += gam * d_tau_tilde @ d_tau_tilde / (2.0 * g["k_dtau"])
-        V += gam * 0.5 * J_v_tilde @ (J_v_tilde / g["Gamma"])
-        diss = (
-            g["k1"] * pt.z1 @ pt.z1 + g["k2"] * pt.z2 @ pt.z2 + g["k3"] * pt.z3 @ pt.z3
-            + gam * g["k4"] * tm.z4 @ tm.z4 + g["k_psi1"] * tm.z_psi**2
-        )
-        # exact ds/dt = s_bar + k_bar delta, delta = -a_tilde u R e3 + d_f_tilde (eq. 5.55)
-        delta = -a_tilde * u * y.R[:, 2] + d_f_tilde
-        s_dot = self._s_bar(tm, xc, y, r) + self.k_bar * delta
-        wdd = bc.omega_d_dot_absc(
-            y.R, y.omega, y.eta, a_hat, u, tm.d_au, pt.s, s_dot, tm.omega_d,
-            tm.z_psi, r.psi_dot, r.psi_ddot, g["k_psi1"],
-        )
-        rise = float(gam * tm.z4 @ (truth.J @ (tm.omega_d_dot - wdd)))
+        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
+        V, diss, exact, rise, tm = _lyapunov_terms(float(t), XC[0], Y[0], REF[0], TR[0], P[0],
+                                                   cmd, xcd)
         return {
             "V": float(V),
             "diss": float(diss),
-            "omega_d": tm.omega_d.copy(),
-            "omega_d_dot_exact": wdd,
-            "omega_d_dot_filter": tm.omega_d_dot.copy(),
-            "rise": rise,
+            "omega_d": np.array(tm[8]),
+            "omega_d_dot_exact": np.array(exact),
+            "omega_d_dot_filter": np.array(tm[9]),
+            "rise": float(rise),
         }
-

@@ -104,6 +104,13 @@ a_hat falls. Without a floor a_hat reaches 0 and the law divides by zero.
 State layout ``xc`` (20,): ``[w = a_hat u, a_hat, d_f_hat (3), J_v_hat (6), d_tau_hat (3),
 omega_d (3), proj_a_time, proj_u_time, proj_d_time]``. The controller reads only the vehicle
 state (never the arm) and never the truth (``needs_truth = False``).
+
+Kernels (issue 12, one implementation): the per-vehicle law is :func:`_law` (compiled,
+on row views); :func:`evaluate`, :func:`project` and :func:`lyapunov` (V_4c) are its
+batch kernels over K vehicles (``BATCH_LAW``), and the ``ABSCModified`` object is their
+K = 1 view. Parameter row (``ABSCModified.params``, (50,) float64): the head of
+``controllers/adaptive_backstepping.py`` (columns 0:46, ``AB_*``), then ``46 k_omega``,
+``47 k_psi2``, ``48 z_psi_max`` [rad] (0 = off), ``49 omega_d_max`` [rad/s].
 """
 
 from __future__ import annotations
@@ -114,14 +121,65 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers import backstepping_common as bc
-from controllers.adaptive_backstepping import AdaptiveBackstepping
+from controllers.adaptive_backstepping import (
+    AB_A_HAT_MAX,
+    AB_A_HAT_MIN,
+    AB_D_F_MAX,
+    AB_K1,
+    AB_K2,
+    AB_K3,
+    AB_K4,
+    AB_K_BAR,
+    AB_K_DF,
+    AB_K_PSI1,
+    AB_LAMBDA,
+    AB_PROJECTION,
+    AB_SIZE,
+    AB_U_MAX,
+    AB_U_MIN,
+    XC_D_F,
+    XC_D_TAU,
+    XC_J_V,
+    XC_VARIANT,
+    AdaptiveBackstepping,
+    a_hat_u,
+    estimation_energy,
+    inertia_and_torque_rates,
+    project_estimates,
+    write_flags,
+)
+from controllers.backstepping_common import (
+    mass_and_thrust_rates,
+    mat_t_vec,
+    mat_vec,
+    nominal_rates,
+    omega_d_dot_modified,
+    position_terms,
+    project_box3,
+    rotation_of,
+    vec3,
+    yaw_row,
+)
+from controllers.base import BatchLaw
 from controllers.gains import resolve_gains
-from controllers.regressors import Jv_from_J, Phi, Psi
+from controllers.regressors import regressor_entries, regressor_times
 from uam_pin.errors import ConfigError
-from uam_pin.rotations import wrap_angle
-from uam_pin.types import Reference, Truth, VehicleState
+from uam_pin.jit import njit
+from uam_pin.rotations import dot3, wrap
+from uam_pin.types import (
+    CMD_SIZE,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    STATE_ETA,
+    STATE_OMEGA,
+    TRUTH_J,
+    Reference,
+    Truth,
+    VehicleState,
+)
 
-__all__ = ["ABSCModified", "DEFAULT_GAINS"]
+__all__ = ["ABSCModified", "DEFAULT_GAINS", "BATCH_LAW", "evaluate", "project", "lyapunov"]
 
 #: Table 5.1 plus k_omega (see module docstring). Gamma is diag (6,), k4 diag (3,)
 #: (a scalar override broadcasts; per-axis k4 lets the yaw gain respect the small
@@ -132,6 +190,155 @@ DEFAULT_GAINS: dict[str, object] = {
     "k4": np.full(3, bc.TABLE_5_1["k4"]),
     "k_omega": 2.0,
 }
+
+#: Parameter columns after the shared head (module docstring).
+P_K_OMEGA, P_K_PSI2, P_Z_PSI_MAX, P_OMEGA_D_MAX, P_SIZE = (
+    AB_SIZE, AB_SIZE + 1, AB_SIZE + 2, AB_SIZE + 3, AB_SIZE + 4)
+#: The integrated angular-velocity command omega_d (3).
+XC_OMEGA_D = XC_VARIANT
+
+
+@njit(cache=True)
+def yaw_saturation(z, c):
+    """(s_psi, ds_psi/dz) of the saturated yaw error ``s = c tanh(z / c)`` ((z, 1) when c = 0)."""
+    if c == 0.0:
+        return z, 1.0
+    th = math.tanh(z / c)
+    return c * th, 1.0 - th * th
+
+
+@njit(cache=True)
+def yaw_energy(z, c):
+    """The yaw term of V_4b: z^2 / 2, or c^2 log cosh(z / c) (gradient s_psi) when c > 0."""
+    if c == 0.0:
+        return 0.5 * z * z
+    x = abs(z) / c  # log cosh x = x + log1p(exp(-2x)) - log 2, stable for large x
+    return c * c * (x + math.log1p(math.exp(-2.0 * x)) - math.log(2.0))
+
+
+@njit(cache=True)
+def _law(t, xc, y, ref, tr, p, cmd, xcd):
+    """Modified ABSC at one vehicle (module docstring): writes ``cmd``, ``xcd``; returns terms.
+
+    Returns:
+        (z1, z2, z3, sigma1, sigma2, s, z_omega, z_psi, z_psi1, z_psi2, m, omega_d,
+        omega_d_dot, z4, a_hat, u), 3-vectors as tuples.
+    """
+    k1, k2, k3, k_df, k_bar = p[AB_K1], p[AB_K2], p[AB_K3], p[AB_K_DF], p[AB_K_BAR]
+    k_psi1 = p[AB_K_PSI1]
+    proj = p[AB_PROJECTION] != 0.0
+    a_hat, u = a_hat_u(xc, p)
+    au = a_hat * u
+    R = rotation_of(y)
+    omega = vec3(y, STATE_OMEGA)
+    d_f_hat = vec3(xc, XC_D_F)
+    z1, z2, z3, sigma1, sigma2, s = position_terms(y, ref, R, au, d_f_hat, k1, k2, k3, k_df)
+    RTs = mat_t_vec(R, s)
+    z_omega = (-au * omega[1] + RTs[0], -au * -omega[0] + RTs[1], 0.0)  # eq. 5.56
+    a_dot, d_au, act_a, act_u = mass_and_thrust_rates(
+        p[AB_LAMBDA], sigma2, (R[2], R[5], R[8]), RTs[2], a_hat, u, p[AB_A_HAT_MIN],
+        p[AB_A_HAT_MAX], p[AB_U_MIN], p[AB_U_MAX], proj,
+    )  # eq. 5.62 and the thrust 5.64 (= 5.15 with the projected a_hat_dot)
+    Rz = mat_vec(R, z_omega)
+    d_f_dot, act_df = project_box3(
+        d_f_hat, (k_df * (sigma2[0] + k_bar * Rz[0]), k_df * (sigma2[1] + k_bar * Rz[1]),
+                  k_df * (sigma2[2] + k_bar * Rz[2])), p[AB_D_F_MAX], proj,
+    )  # eq. 5.63 (on d_f_hat)
+    s_bar = nominal_rates(z1, z2, z3, R, omega, au, d_au, d_f_dot, ref, k1, k2, k3, k_df)
+    phi, theta = y[STATE_ETA], y[STATE_ETA + 1]
+    m = yaw_row(phi, theta)
+    z_psi = wrap(y[STATE_ETA + 2] - ref[REF_PSI])
+    z_psi1, D_psi = yaw_saturation(z_psi, p[P_Z_PSI_MAX])  # s_psi; = z_psi when off
+    z_psi2 = k_psi1 * z_psi1 + dot3(m, omega) - ref[REF_PSI_DOT]
+    omega_d_dot = omega_d_dot_modified(
+        z3, s, R, omega, phi, theta, au, s_bar, z_omega, z_psi1, z_psi2, p[P_K_OMEGA], k_df,
+        k_bar, k_psi1, p[P_K_PSI2], ref[REF_PSI_DDOT], D_psi,
+    )  # eqs. 5.66-5.68, 5.75
+    omega_d = vec3(xc, XC_OMEGA_D)
+    z4 = (omega[0] - omega_d[0], omega[1] - omega_d[1], omega[2] - omega_d[2])
+    Y = regressor_entries(omega, omega_d_dot)
+    YJ = regressor_times(Y, xc[XC_J_V:XC_J_V + 6])
+    for i in range(3):  # eq. 5.83
+        cmd[1 + i] = -p[AB_K4 + i] * z4[i] + YJ[i] - xc[XC_D_TAU + i]
+    cmd[0] = u
+    xcd[0] = d_au
+    xcd[1] = a_dot
+    xcd[XC_D_F], xcd[XC_D_F + 1], xcd[XC_D_F + 2] = d_f_dot
+    act_d = inertia_and_torque_rates(xc, p, Y, z4, xcd)  # eqs. 5.84a, 5.84b, projected
+    # anti-windup of the integrated omega_d (acts only at |omega_d_i| = omega_d_max)
+    wd_rate, act_w = project_box3(omega_d, omega_d_dot, p[P_OMEGA_D_MAX], proj)
+    xcd[XC_OMEGA_D], xcd[XC_OMEGA_D + 1], xcd[XC_OMEGA_D + 2] = wd_rate
+    write_flags(xcd, act_a, act_u, act_df or act_d or act_w)
+    return (z1, z2, z3, sigma1, sigma2, s, z_omega, z_psi, z_psi1, z_psi2, m, omega_d,
+            omega_d_dot, z4, a_hat, u)
+
+
+@njit(cache=True)
+def _lyapunov_terms(t, xc, y, ref, tr, p, cmd, xcd):
+    """(V_4b (eq. 5.77), V_4c (eq. 5.81), diss_4b, diss_4c, terms) at one vehicle.
+
+    ``V_4c_dot = -diss_4c`` (eq. 5.85) and ``V_4b_dot = -diss_4b + (a_hat u z_omega^T S(e3)
+    + z_psi2 m)(omega_dot - omega_d_dot)`` (eq. 5.78, :func:`_v4b_rate`), exactly.
+    """
+    tm = _law(t, xc, y, ref, tr, p, cmd, xcd)
+    z1, z2, z3, z_omega, z_psi, z_psi1, z_psi2, z4, a_hat = (tm[0], tm[1], tm[2], tm[6], tm[7],
+                                                              tm[8], tm[9], tm[13], tm[14])
+    E_f, E_J, E_tau, _, _ = estimation_energy(xc, tr, p, a_hat)
+    zz1, zz2, zz3, zzw = dot3(z1, z1), dot3(z2, z2), dot3(z3, z3), dot3(z_omega, z_omega)
+    V_3b = 0.5 * (zz1 + zz2 + zz3) + E_f
+    V_4b = V_3b + 0.5 * (zzw + z_psi2 * z_psi2) + yaw_energy(z_psi, p[P_Z_PSI_MAX])
+    V_4c = 0.5 * dot3(z4, mat_vec(tr[TRUTH_J:TRUTH_J + 9], z4)) + E_J + E_tau
+    diss_4b = (p[AB_K1] * zz1 + p[AB_K2] * zz2 + p[AB_K3] * zz3 + p[P_K_OMEGA] * zzw
+               + p[AB_K_PSI1] * z_psi1 * z_psi1 + p[P_K_PSI2] * z_psi2 * z_psi2)
+    k4 = vec3(p, AB_K4)
+    diss_4c = k4[0] * z4[0] * z4[0] + k4[1] * z4[1] * z4[1] + k4[2] * z4[2] * z4[2]
+    return V_4b, V_4c, diss_4b, diss_4c, tm
+
+
+@njit(cache=True)
+def _v4b_rate(tm, diss_4b, omega_dot):
+    """The right side of eq. 5.78 for the law's terms and a true angular acceleration."""
+    z_omega, z_psi2, m, omega_d_dot = tm[6], tm[9], tm[10], tm[12]
+    au = tm[14] * tm[15]
+    c = (au * z_omega[1] + z_psi2 * m[0], au * -z_omega[0] + z_psi2 * m[1],
+         au * 0.0 + z_psi2 * m[2])  # S(e3)^T z_omega a_hat u + z_psi2 m
+    e = (omega_dot[0] - omega_d_dot[0], omega_dot[1] - omega_d_dot[1],
+         omega_dot[2] - omega_d_dot[2])
+    return -diss_4b + dot3(c, e)
+
+
+@njit(cache=True)
+def evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
+    """Modified ABSC over K vehicles: writes ``CMD`` (K, CMD_SIZE) and ``XCD`` (K, 20)."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            _law(t, XC[k], Y[k], REF[k], TR[k], P[k], CMD[k], XCD[k])
+
+
+@njit(cache=True)
+def project(t, XC, P, active):
+    """Clip the estimates and the integrated omega_d into their bounds after a step, in place."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            xc, p = XC[k], P[k]
+            project_estimates(xc, p)
+            if p[AB_PROJECTION] != 0.0:
+                b = p[P_OMEGA_D_MAX]
+                for i in range(3):
+                    xc[XC_OMEGA_D + i] = min(max(xc[XC_OMEGA_D + i], -b), b)
+
+
+@njit(cache=True)
+def lyapunov(t, XC, Y, REF, TR, P, V, active):
+    """V_4c of eq. 5.81 (proven non-increasing, eq. 5.85; needs the true J, d_tau) into V (K,)."""
+    cmd = np.empty(CMD_SIZE)
+    xcd = np.empty(XC.shape[1])
+    for k in range(XC.shape[0]):
+        if active[k]:
+            V[k] = _lyapunov_terms(t, XC[k], Y[k], REF[k], TR[k], P[k], cmd, xcd)[1]
+
+
+BATCH_LAW = BatchLaw(evaluate, project, lyapunov)
 
 
 class _Terms(NamedTuple):
@@ -175,6 +382,8 @@ class ABSCModified(AdaptiveBackstepping):
     name = "absc-modified"
     needs_truth = False
     n_variant = 3  # the integrated omega_d
+    BATCH_LAW = BATCH_LAW
+    _law_kernel = staticmethod(_law)
     STATE_NAMES = (
         ["u", "a_hat"]
         + [f"d_f_hat_{i}" for i in range(3)]
@@ -223,98 +432,36 @@ class ABSCModified(AdaptiveBackstepping):
         if not (np.isfinite(self.omega_d_max) and self.omega_d_max > 0):
             raise ConfigError(f"{self.name}: omega_d_max must be > 0")
 
+    def _variant_params(self) -> list[float]:
+        g = self.gains
+        return [g["k_omega"], g["k_psi2"], self.z_psi_max, self.omega_d_max]
+
     # ------------------------------------------------------------------ state
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
-        return {**super().estimates(xc), "omega_d": xc[14:17].copy()}
+        xc = np.asarray(xc, dtype=float)
+        return {**super().estimates(xc), "omega_d": xc[..., XC_OMEGA_D:XC_OMEGA_D + 3].copy()}
 
     # ------------------------------------------------------------------ laws
     def terms(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference) -> _Terms:
-        """Every intermediate quantity of the law at (t, xc, y, r) (cached for one call)."""
-        key = (t, xc.tobytes(), y.p.tobytes(), y.v.tobytes(), y.R.tobytes(), y.omega.tobytes())
-        if key == self._cache_key:
-            return self._cache_val
-        g = self.gains
-        k1, k2, k3, k_df = g["k1"], g["k2"], g["k3"], g["k_df"]
-        a_hat, u = self.a_hat_u(xc)
-        d_f_hat, J_v_hat, d_tau_hat, omega_d = xc[2:5], xc[5:11], xc[11:14], xc[14:17]
-        R, omega = y.R, y.omega
-        pt = bc.position_terms(y.p, y.v, R, a_hat, u, d_f_hat, r, k1, k2, k3, k_df)
-        RTs = R.T @ pt.s
-        Se3 = np.array([omega[1], -omega[0], 0.0])
-        z_omega = -(a_hat * u) * Se3 + bc.P12 @ RTs  # eq. 5.56
-        # adaptive law (5.62) and thrust (5.64 = 5.15 with the projected a_hat_dot)
-        a_dot, d_au, act_a, act_u = bc.mass_and_thrust_rates(
-            g["lambda"], pt.sigma2, R, RTs, a_hat, u, self.a_hat_min, self.a_hat_max,
-            self.u_min, self.u_max, self.projection,
-        )  # eqs. 5.21 (5.62) and 5.15 (5.64)
-        d_f_dot = k_df * (pt.sigma2 + self.k_bar * (R @ z_omega))  # eq. 5.63 (on d_f_hat)
-        d_f_dot, act_df = bc.project_box(d_f_hat, d_f_dot, self.d_f_max, self.projection)
-        s_bar = bc.nominal_rates(pt, R, omega, a_hat, u, d_au, d_f_dot, r, k1, k2, k3, k_df)
-        eta = y.eta
-        m = bc.yaw_row(eta)
-        z_psi = wrap_angle(eta[2] - r.psi)
-        z_psi1 = self._yaw_error(z_psi)  # s_psi; = z_psi when z_psi_max is off
-        z_psi2 = g["k_psi1"] * z_psi1 + float(m @ omega) - r.psi_dot
-        omega_d_dot = bc.omega_d_dot_modified(
-            pt, R, omega, eta, a_hat, u, s_bar, z_omega, z_psi1, z_psi2,
-            g["k_omega"], k_df, self.k_bar, g["k_psi1"], g["k_psi2"], r.psi_ddot,
-            self._yaw_slope(z_psi),
-        )  # eqs. 5.66-5.68, 5.75
-        z4 = omega - omega_d
-        Y = Phi(omega) + Psi(omega_d_dot)
-        tau = -g["k4"] * z4 + Y @ J_v_hat - d_tau_hat  # eq. 5.83
-        xc_dot = np.empty(20)
-        xc_dot[0] = d_au
-        xc_dot[1] = a_dot
-        xc_dot[2:5] = d_f_dot
-        J_dot, act_J = bc.project_interval(
-            J_v_hat, -g["Gamma"] * (Y.T @ z4), self.J_v_lo, self.J_v_hi, self.projection
-        )
-        xc_dot[5:11] = J_dot  # eq. 5.84a, projected into the inertia box
-        d_tau_dot, act_dt = bc.project_box(
-            d_tau_hat, g["k_dtau"] * z4, self.d_tau_max, self.projection
-        )
-        xc_dot[11:14] = d_tau_dot  # eq. 5.84b (sign corrected)
-        # anti-windup of the integrated omega_d (acts only at |omega_d_i| = omega_d_max)
-        xc_dot[14:17], act_w = bc.project_box(
-            omega_d, omega_d_dot, self.omega_d_max, self.projection
-        )
-        xc_dot[17] = 1.0 if act_a else 0.0
-        xc_dot[18] = 1.0 if act_u else 0.0
-        xc_dot[19] = 1.0 if (act_df or act_dt or act_J or act_w) else 0.0
-        out = _Terms(pt, z_omega, z_psi1, z_psi2, m, omega_d, omega_d_dot, z4, tau, xc_dot)
-        self._cache_key, self._cache_val = key, out
-        return out
+        """Every intermediate quantity of the law at (t, xc, y, r) (the kernel's own terms)."""
+        tm, cmd, xcd = self._law_at(t, xc, y, r)
+        return _Terms(bc.PositionTerms.of(tm), np.array(tm[6]), float(tm[8]), float(tm[9]),
+                      np.array(tm[10]), np.array(tm[11]), np.array(tm[12]), np.array(tm[13]),
+                      cmd[1:4].copy(), xcd)
 
     def _yaw_error(self, z: float) -> float:
         """s_psi = c tanh(z / c) with c = z_psi_max (z itself when off)."""
-        c = self.z_psi_max
-        return z if c == 0.0 else c * math.tanh(z / c)
+        return float(yaw_saturation(float(z), self.z_psi_max)[0])
 
     def _yaw_slope(self, z: float) -> float:
         """ds_psi/dz = 1 - tanh(z / c)^2 (1 when off)."""
-        c = self.z_psi_max
-        return 1.0 if c == 0.0 else 1.0 - math.tanh(z / c) ** 2
+        return float(yaw_saturation(float(z), self.z_psi_max)[1])
 
     def _yaw_energy(self, z: float) -> float:
         """The yaw term of V_4b: z^2 / 2, or c^2 log cosh(z / c) (gradient s_psi) when on."""
-        c = self.z_psi_max
-        if c == 0.0:
-            return 0.5 * z * z
-        x = abs(z) / c  # log cosh x = x + log1p(exp(-2x)) - log 2, stable for large x
-        return c * c * (x + math.log1p(math.exp(-2.0 * x)) - math.log(2.0))
-
-    def derivative(self, t, xc, y, r, truth=None) -> np.ndarray:
-        return self.terms(t, xc, y, r).xc_dot.copy()
-
-    def _clip_variant(self, xc: np.ndarray) -> None:
-        xc[14:17] = np.clip(xc[14:17], -self.omega_d_max, self.omega_d_max)
+        return float(yaw_energy(float(z), self.z_psi_max))
 
     # ------------------------------------------------------------------ Lyapunov
-    def lyapunov(self, t, xc, y, r, truth: Truth) -> float:
-        """V_4c of eq. 5.81 (proven non-increasing, eq. 5.85). Needs the true J, d_tau."""
-        return self.lyapunov_terms(t, xc, y, r, truth)["V_4c"]
-
     def lyapunov_terms(
         self, t, xc, y, r, truth: Truth, omega_dot: np.ndarray | None = None
     ) -> dict[str, float]:
@@ -325,36 +472,13 @@ class ABSCModified(AdaptiveBackstepping):
             omega_dot: (3,) true angular acceleration [rad/s^2]; if given,
                 ``V_4b_dot`` = the right side of eq. 5.78 is returned too.
         """
-        g = self.gains
-        tm = self.terms(t, xc, y, r)
-        pt = tm.pt
-        a_tilde = truth.a - self.a_hat_u(xc)[0]
-        d_f_tilde = truth.d_f - xc[2:5]
-        J_v_tilde = Jv_from_J(truth.J) - xc[5:11]
-        d_tau_tilde = truth.d_tau - xc[11:14]
-        V_3b = 0.5 * (pt.z1 @ pt.z1 + pt.z2 @ pt.z2 + pt.z3 @ pt.z3)
-        V_3b += a_tilde**2 / (2.0 * g["lambda"]) + d_f_tilde @ d_f_tilde / (2.0 * g["k_df"])
-        V_4b = V_3b + 0.5 * (tm.z_omega @ tm.z_omega + tm.z_psi2**2)
-        V_4b += self._yaw_energy(wrap_angle(y.eta[2] - r.psi))
-        V_4c = 0.5 * tm.z4 @ (truth.J @ tm.z4)
-        V_4c += 0.5 * J_v_tilde @ (J_v_tilde / g["Gamma"])
-        V_4c += d_tau_tilde @ d_tau_tilde / (2.0 * g["k_dtau"])
-        diss_4b = (
-            g["k1"] * pt.z1 @ pt.z1 + g["k2"] * pt.z2 @ pt.z2 + g["k3"] * pt.z3 @ pt.z3
-            + g["k_omega"] * tm.z_omega @ tm.z_omega
-            + g["k_psi1"] * tm.z_psi1**2 + g["k_psi2"] * tm.z_psi2**2
-        )
-        out = {
-            "V_4b": float(V_4b),
-            "V_4c": float(V_4c),
-            "diss_4b": float(diss_4b),
-            "diss_4c": float(g["k4"] * tm.z4 @ tm.z4),
-        }
+        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
+        V_4b, V_4c, diss_4b, diss_4c, tm = _lyapunov_terms(float(t), XC[0], Y[0], REF[0], TR[0],
+                                                           P[0], cmd, xcd)
+        out = {"V_4b": float(V_4b), "V_4c": float(V_4c), "diss_4b": float(diss_4b),
+               "diss_4c": float(diss_4c)}
         if omega_dot is not None:
-            a_hat, u = self.a_hat_u(xc)
-            au = a_hat * u
-            c = au * np.array([tm.z_omega[1], -tm.z_omega[0], 0.0]) + tm.z_psi2 * tm.m
-            # z_omega^T S(e3) x = z_omega . (e3 x x) = (z_omega_2 ... ) -> S(e3)^T z_omega
-            out["V_4b_dot"] = float(-diss_4b + c @ (np.asarray(omega_dot) - tm.omega_d_dot))
+            w_dot = np.ascontiguousarray(omega_dot, dtype=float)
+            out["V_4b_dot"] = float(_v4b_rate(tm, diss_4b, w_dot))
         return out
-

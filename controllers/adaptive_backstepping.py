@@ -1,32 +1,171 @@
 """The part ABSC (Sec. 5.2-5.3) and modified ABSC (Sec. 5.4) share: adaptive state and guards.
 
 Both designs adapt the same quantities with the same laws for the translational part
-(``backstepping_common.mass_and_thrust_rates``) and keep them in the same state
-layout ``xc = [w = a_hat u, a_hat, d_f_hat (3), J_v_hat (6), d_tau_hat (3),
-variant states (n_variant), proj_a_time, proj_u_time, proj_d_time]``. They differ only
-in how omega_d_dot is obtained (a filter state or an integrated omega_d), i.e. in the
-variant states and in the torque. This base class owns the shared option checks,
-initial state, thrust output, projections after a step and the logged estimates.
+(``backstepping_common.mass_and_thrust_rates``) and the inertia / torque-disturbance
+part (:func:`inertia_and_torque_rates`), and keep them in the same state layout::
+
+    xc = [w = a_hat u, a_hat, d_f_hat (3), J_v_hat (6), d_tau_hat (3),
+          variant states (n_variant), proj_a_time, proj_u_time, proj_d_time]
+
+(``XC_*`` below). They differ only in how omega_d_dot is obtained (a filter state or
+an integrated omega_d), i.e. in the variant states and in the torque.
+
+Parameter row (``AdaptiveBackstepping.params``), float64, head shared by both
+designs (``AB_*``; each design appends its columns from ``AB_SIZE`` = 46 on)::
+
+    0 k1, 1 k2, 2 k3, 3 k_df, 4 lambda, 5 k_dtau, 6 k_psi1, 7:10 k4 (diag),
+    10:16 Gamma (diag), 16 k_bar (derived from k1, k2, k3, k_df; Sec. 5.4),
+    17 projection (0/1), 18 a_hat_min [1/kg], 19 a_hat_max [1/kg], 20 u_min [N],
+    21 u_max [N], 22 d_f_max [m/s^2], 23 d_tau_max [N m], 24:30 J_v_lo, 30:36 J_v_hi
+    [kg m^2] (the inertia box), 36 m_nominal [kg], 37:46 J_nominal (row-major) [kg m^2]
+
+The compiled pieces here (:func:`a_hat_u`, :func:`inertia_and_torque_rates`,
+:func:`write_flags`, :func:`project_estimates`, :func:`estimation_energy`) are called
+by the per-vehicle ``_law`` of both designs; the base class
+:class:`AdaptiveBackstepping` is their shared object view (option checks, initial
+state, estimates, parameter row).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from controllers import backstepping_common as bc
-from controllers.base import Controller
-from controllers.regressors import J_from_Jv, Jv_from_J
+from controllers.backstepping_common import project_rate
+from controllers.base import KernelController
+from controllers.regressors import J_from_Jv, Jv_from_J, jv_of_matrix_row, regressor_t_times
 from uam_pin.errors import ConfigError
-from uam_pin.types import Command
+from uam_pin.jit import njit
+from uam_pin.types import CMD_SIZE, TRUTH_D_F, TRUTH_D_TAU, TRUTH_J, TRUTH_M
 
-__all__ = ["AdaptiveBackstepping"]
+__all__ = ["AdaptiveBackstepping", "a_hat_u", "inertia_and_torque_rates", "project_estimates",
+           "estimation_energy", "write_flags"]
+
+#: State columns (module docstring).
+XC_W, XC_A_HAT, XC_D_F, XC_J_V, XC_D_TAU, XC_VARIANT = 0, 1, 2, 5, 11, 14
+
+#: Parameter-row head (module docstring).
+AB_K1, AB_K2, AB_K3, AB_K_DF, AB_LAMBDA, AB_K_DTAU, AB_K_PSI1, AB_K4, AB_GAMMA = (
+    0, 1, 2, 3, 4, 5, 6, 7, 10)
+AB_K_BAR, AB_PROJECTION, AB_A_HAT_MIN, AB_A_HAT_MAX, AB_U_MIN, AB_U_MAX = 16, 17, 18, 19, 20, 21
+AB_D_F_MAX, AB_D_TAU_MAX, AB_J_V_LO, AB_J_V_HI, AB_M_NOMINAL, AB_J_NOMINAL = 22, 23, 24, 30, 36, 37
+AB_SIZE = 46
 
 
-class AdaptiveBackstepping(Controller):
-    """Base of ``ABSC`` and ``ABSCModified``; subclasses set ``n_variant`` and ``terms``."""
+@njit(cache=True)
+def a_hat_u(xc, p):
+    """(a_hat [1/kg], u [N]) of the state, clipped to the projection bounds if enabled.
+
+    The thrust state is ``w = xc[0] = a_hat u`` [m/s^2]: eq. 5.15 is literally
+    ``d(a_hat u)/dt = e3^T R^T s``, so w evolves smoothly even when a_hat moves
+    fast (a forward-Euler step of (a_hat, u) separately breaks a_hat u by
+    dt^2 a_hat_dot u_dot per step, which collapses the thrust at the 1 kHz
+    sampled rate). u = w / a_hat is an output. The law is evaluated at the projected
+    values (an RK4 stage may overshoot a bound).
+    """
+    a_hat, w = xc[XC_A_HAT], xc[XC_W]
+    if p[AB_PROJECTION] != 0.0:
+        a_hat = min(max(a_hat, p[AB_A_HAT_MIN]), p[AB_A_HAT_MAX])
+        w = min(max(w, a_hat * p[AB_U_MIN]), a_hat * p[AB_U_MAX])
+    return a_hat, w / a_hat
+
+
+@njit(cache=True)
+def _thrusts(XC, p):
+    """u [N] of each row of a state history (N, n_xc) (for ``estimates``)."""
+    out = np.empty(XC.shape[0])
+    for k in range(XC.shape[0]):
+        out[k] = a_hat_u(XC[k], p)[1]
+    return out
+
+
+@njit(cache=True)
+def inertia_and_torque_rates(xc, p, Y, z4, xcd):
+    """The inner adaptive laws, projected, written into ``xcd[5:14]``; returns whether a box acted.
+
+    ``J_v_hat_dot = -Gamma Y^T z4`` (eqs. 5.33, 5.84a) kept in the inertia box
+    [J_v_lo, J_v_hi] and ``d_tau_hat_dot = k_dtau z4`` (eqs. 5.33, 5.84b sign corrected)
+    kept in ``|d_tau_hat_i| <= d_tau_max``. Y: the 18-entry regressor, z4: 3-sequence.
+    """
+    proj = p[AB_PROJECTION] != 0.0
+    YTz4 = regressor_t_times(Y, z4)
+    acted = False
+    for i in range(6):
+        rate, a = project_rate(xc[XC_J_V + i], -p[AB_GAMMA + i] * YTz4[i], p[AB_J_V_LO + i],
+                               p[AB_J_V_HI + i], proj)
+        xcd[XC_J_V + i] = rate
+        acted = acted or a
+    bound = p[AB_D_TAU_MAX]
+    for i in range(3):
+        rate, a = project_rate(xc[XC_D_TAU + i], p[AB_K_DTAU] * z4[i], -bound, bound, proj)
+        xcd[XC_D_TAU + i] = rate
+        acted = acted or a
+    return acted
+
+
+@njit(cache=True)
+def write_flags(xcd, act_a, act_u, act_d):
+    """The three projection-time rates (1 while a projection acts), the last columns of xc_dot."""
+    n = xcd.shape[0]
+    xcd[n - 3] = 1.0 if act_a else 0.0
+    xcd[n - 2] = 1.0 if act_u else 0.0
+    xcd[n - 1] = 1.0 if act_d else 0.0
+
+
+@njit(cache=True)
+def project_estimates(xc, p):
+    """Clip the shared estimates into their bounds after a step (RK4 overshoot), in place."""
+    if p[AB_PROJECTION] == 0.0:
+        return
+    xc[XC_A_HAT] = min(max(xc[XC_A_HAT], p[AB_A_HAT_MIN]), p[AB_A_HAT_MAX])
+    xc[XC_W] = min(max(xc[XC_W], xc[XC_A_HAT] * p[AB_U_MIN]), xc[XC_A_HAT] * p[AB_U_MAX])
+    for i in range(3):
+        xc[XC_D_F + i] = min(max(xc[XC_D_F + i], -p[AB_D_F_MAX]), p[AB_D_F_MAX])
+        xc[XC_D_TAU + i] = min(max(xc[XC_D_TAU + i], -p[AB_D_TAU_MAX]), p[AB_D_TAU_MAX])
+    for i in range(6):
+        xc[XC_J_V + i] = min(max(xc[XC_J_V + i], p[AB_J_V_LO + i]), p[AB_J_V_HI + i])
+
+
+@njit(cache=True)
+def estimation_energy(xc, tr, p, a_hat):
+    """The estimation-error terms of the Lyapunov functions of Theorems 5.3.1 and 5.4.x.
+
+    Returns ``(E_f, E_J, E_tau, a_tilde, d_f_tilde)`` with
+    ``E_f = a_tilde^2 / (2 lambda) + |d_f_tilde|^2 / (2 k_df)``,
+    ``E_J = J_v_tilde^T Gamma^-1 J_v_tilde / 2``, ``E_tau = |d_tau_tilde|^2 / (2 k_dtau)``
+    (tildes: truth row minus estimate; a_tilde with the projected a_hat).
+    """
+    a_tilde = 1.0 / tr[TRUTH_M] - a_hat
+    d_f_tilde = (tr[TRUTH_D_F] - xc[XC_D_F], tr[TRUTH_D_F + 1] - xc[XC_D_F + 1],
+                 tr[TRUTH_D_F + 2] - xc[XC_D_F + 2])
+    d_tau_tilde = (tr[TRUTH_D_TAU] - xc[XC_D_TAU], tr[TRUTH_D_TAU + 1] - xc[XC_D_TAU + 1],
+                   tr[TRUTH_D_TAU + 2] - xc[XC_D_TAU + 2])
+    J_v = jv_of_matrix_row(tr[TRUTH_J:TRUTH_J + 9])
+    E_J = 0.0
+    for i in range(6):
+        e = J_v[i] - xc[XC_J_V + i]
+        E_J += e * (e / p[AB_GAMMA + i])
+    E_f = (a_tilde * a_tilde / (2.0 * p[AB_LAMBDA])
+           + (d_f_tilde[0] * d_f_tilde[0] + d_f_tilde[1] * d_f_tilde[1]
+              + d_f_tilde[2] * d_f_tilde[2]) / (2.0 * p[AB_K_DF]))
+    E_tau = (d_tau_tilde[0] * d_tau_tilde[0] + d_tau_tilde[1] * d_tau_tilde[1]
+             + d_tau_tilde[2] * d_tau_tilde[2]) / (2.0 * p[AB_K_DTAU])
+    return E_f, 0.5 * E_J, E_tau, a_tilde, d_f_tilde
+
+
+class AdaptiveBackstepping(KernelController):
+    """Base of ``ABSC`` and ``ABSCModified``: their shared object view.
+
+    Subclasses set ``n_variant``, ``BATCH_LAW``, ``_law_kernel`` (the module's per-vehicle
+    ``_law``) and ``_variant_params()`` (the parameter columns after ``AB_SIZE``).
+    """
 
     #: number of variant-specific states after d_tau_hat
     n_variant: int = 0
+    BATCH_LAW = None
+    _law_kernel: Callable
 
     def _init_adaptive(
         self,
@@ -82,67 +221,68 @@ class AdaptiveBackstepping(Controller):
             Jv_from_J(J_nominal), self.J_v_hat0, float(inertia_factor_max)
         )
         g = self.gains
+        #: k_bar of Sec. 5.4 (a column of the parameter row, so a test can set the printed one)
         self.k_bar = bc.backstepping_constants(g["k1"], g["k2"], g["k3"], g["k_df"])[3]
-        self._cache_key = None
-        self._cache_val = None
+
+    # ------------------------------------------------------------------ kernels
+    def batch_law(self):
+        return self.BATCH_LAW
+
+    def params(self) -> np.ndarray:
+        """The parameter row: the ``AB_*`` head (module docstring), then the variant's columns."""
+        g = self.gains
+        head = [g["k1"], g["k2"], g["k3"], g["k_df"], g["lambda"], g["k_dtau"], g["k_psi1"],
+                *np.broadcast_to(g["k4"], 3), *np.broadcast_to(g["Gamma"], 6), self.k_bar,
+                float(self.projection), self.a_hat_min, self.a_hat_max, self.u_min, self.u_max,
+                self.d_f_max, self.d_tau_max, *self.J_v_lo, *self.J_v_hi, self.m_nominal,
+                *self.J_nominal.reshape(9)]
+        return np.array(head + list(self._variant_params()), dtype=float)
+
+    def _variant_params(self) -> list[float]:
+        return []
+
+    def _law_at(self, t, xc, y, r, truth=None):
+        """(the law's terms tuple, cmd row, xc_dot) at one vehicle."""
+        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
+        tm = self._law_kernel(float(t), XC[0], Y[0], REF[0], TR[0], P[0], cmd, xcd)
+        return tm, cmd, xcd
 
     # ------------------------------------------------------------------ state
     def x0(self) -> np.ndarray:
         xc = np.zeros(17 + self.n_variant)
-        xc[0] = bc.GRAVITY  # w(0) = a_hat(0) u(0) = g, i.e. u(0) = g / a_hat(0)
-        xc[1] = self.a_hat0
-        xc[5:11] = self.J_v_hat0
+        xc[XC_W] = bc.GRAVITY  # w(0) = a_hat(0) u(0) = g, i.e. u(0) = g / a_hat(0)
+        xc[XC_A_HAT] = self.a_hat0
+        xc[XC_J_V:XC_J_V + 6] = self.J_v_hat0
         return xc
 
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
-        """The shared estimates and projection counters (subclasses add their own)."""
-        p = 14 + self.n_variant
+        """The shared estimates and projection counters (subclasses add their own).
+
+        ``xc`` is one state (n_xc,) or a history (N, n_xc); each entry keeps the
+        leading axes (a scalar estimate is a 0-d array, or (N,)).
+        """
+        xc = np.asarray(xc, dtype=float)
+        p = XC_VARIANT + self.n_variant
+        u = _thrusts(np.ascontiguousarray(xc.reshape(-1, xc.shape[-1])), self.params())
         return {
-            "u": np.array(self.a_hat_u(xc)[1]),
-            "a_hat": np.array(xc[1]),
-            "d_f_hat": xc[2:5].copy(),
-            "J_v_hat": xc[5:11].copy(),
-            "J_hat": J_from_Jv(xc[5:11]),
-            "d_tau_hat": xc[11:14].copy(),
-            "proj_a_time": np.array(xc[p]),
-            "proj_u_time": np.array(xc[p + 1]),
-            "proj_d_time": np.array(xc[p + 2]),
+            "u": u.reshape(xc.shape[:-1]),
+            "a_hat": xc[..., XC_A_HAT].copy(),
+            "d_f_hat": xc[..., XC_D_F:XC_D_F + 3].copy(),
+            "J_v_hat": xc[..., XC_J_V:XC_J_V + 6].copy(),
+            "J_hat": J_from_Jv(xc[..., XC_J_V:XC_J_V + 6]),
+            "d_tau_hat": xc[..., XC_D_TAU:XC_D_TAU + 3].copy(),
+            "proj_a_time": xc[..., p].copy(),
+            "proj_u_time": xc[..., p + 1].copy(),
+            "proj_d_time": xc[..., p + 2].copy(),
         }
 
-    def output(self, t, xc, y, r, truth=None) -> Command:
-        return Command(u=self.a_hat_u(xc)[1], tau_frd=self.terms(t, xc, y, r).tau.copy())
-
     def a_hat_u(self, xc: np.ndarray) -> tuple[float, float]:
-        """(a_hat [1/kg], u [N]) of the state, clipped to the projection bounds if enabled.
-
-        The thrust state is ``w = xc[0] = a_hat u`` [m/s^2]: eq. 5.15 is literally
-        ``d(a_hat u)/dt = e3^T R^T s``, so w evolves smoothly even when a_hat moves
-        fast (a forward-Euler step of (a_hat, u) separately breaks a_hat u by
-        dt^2 a_hat_dot u_dot per step, which collapses the thrust at the 1 kHz
-        sampled rate). u = w / a_hat is an output.
-        """
-        a_hat, w = float(xc[1]), float(xc[0])
-        if self.projection:  # evaluate the law at the projected values (stages may overshoot)
-            a_hat = min(max(a_hat, self.a_hat_min), self.a_hat_max)
-            w = min(max(w, a_hat * self.u_min), a_hat * self.u_max)
-        return a_hat, w / a_hat
-
-    def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
-        """Clip the estimates into their bounds after a step (RK4 overshoot)."""
-        if self.projection:
-            xc = xc.copy()
-            xc[1] = min(max(xc[1], self.a_hat_min), self.a_hat_max)
-            xc[0] = min(max(xc[0], xc[1] * self.u_min), xc[1] * self.u_max)
-            xc[2:5] = np.clip(xc[2:5], -self.d_f_max, self.d_f_max)
-            xc[11:14] = np.clip(xc[11:14], -self.d_tau_max, self.d_tau_max)
-            xc[5:11] = np.clip(xc[5:11], self.J_v_lo, self.J_v_hi)
-            self._clip_variant(xc)
-        return xc
-
-    def _clip_variant(self, xc: np.ndarray) -> None:
-        """Project the variant states in place (nothing by default)."""
+        """(a_hat [1/kg], u [N]) of the state (the kernel :func:`a_hat_u`)."""
+        a, u = a_hat_u(np.ascontiguousarray(xc, dtype=float), self.params())
+        return float(a), float(u)
 
     @staticmethod
     def J_hat(xc: np.ndarray) -> np.ndarray:
         """(3, 3) inertia estimate of the state."""
-        return J_from_Jv(xc[5:11])
+        return J_from_Jv(xc[XC_J_V:XC_J_V + 6])

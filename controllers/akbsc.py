@@ -36,20 +36,107 @@ tests/controllers/test_baselines.py see the law unchanged.
 State ``xc = [u, proj_u_time]`` (and, with T > 0, the filtered d_f (3), d_tau (3))
 with u(0) = m_nominal g. Gains: k1, k2, k3, k4, k_psi1 of Table 5.1, and
 ``truth_lowpass_s`` [s] (a gain so that ``FULL_SIMULATOR_GAINS`` can set it).
+
+Kernels (issue 12): :func:`_law` (per vehicle, compiled; ``backstepping_common.
+known_model_law`` on the model of :func:`_model`), batch :func:`evaluate`, :func:`project`,
+:func:`lyapunov` (``BATCH_LAW``); the ``AKBSC`` object is their K = 1 view. Parameter
+row (``AKBSC.params``, (23,) float64): the baselines' head ``KM_*`` of
+``backstepping_common`` (columns 0:20), then ``20 d_f_max`` [m/s^2], ``21 d_tau_max``
+[N m], ``22 truth_lowpass_s`` [s] (0 = no filter).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from controllers.backstepping_common import KnownModelController
-from controllers.base import Controller
+from controllers.backstepping_common import (
+    KM_PROJECTION,
+    KM_SIZE,
+    KnownModelController,
+    known_model_lyapunov_of,
+    known_model_project,
+    known_model_step,
+    vec3,
+)
+from controllers.base import BatchLaw
 from uam_pin.errors import ConfigError, InputError
+from uam_pin.jit import njit
+from uam_pin.types import CMD_SIZE, TRUTH_D_F, TRUTH_D_TAU, TRUTH_J, TRUTH_M
 
-__all__ = ["AKBSC"]
+__all__ = ["AKBSC", "BATCH_LAW", "evaluate", "project", "lyapunov"]
+
+#: Parameter columns after the baselines' head (module docstring).
+P_D_F_MAX, P_D_TAU_MAX, P_LOWPASS, P_SIZE = KM_SIZE, KM_SIZE + 1, KM_SIZE + 2, KM_SIZE + 3
+#: The low-passed known disturbance (with truth_lowpass_s > 0): d_f (3), d_tau (3).
+XC_D_F_KNOWN, XC_D_TAU_KNOWN = 2, 5
 
 
-class AKBSC(KnownModelController, Controller):
+@njit(cache=True)
+def _known_disturbance(tr, p):
+    """(d_f, d_tau) of the truth row, boxed by d_f_max, d_tau_max with ``projection``."""
+    d_f, d_tau = vec3(tr, TRUTH_D_F), vec3(tr, TRUTH_D_TAU)
+    if p[KM_PROJECTION] != 0.0:
+        bf, bt = p[P_D_F_MAX], p[P_D_TAU_MAX]
+        d_f = (min(max(d_f[0], -bf), bf), min(max(d_f[1], -bf), bf), min(max(d_f[2], -bf), bf))
+        d_tau = (min(max(d_tau[0], -bt), bt), min(max(d_tau[1], -bt), bt),
+                 min(max(d_tau[2], -bt), bt))
+    return d_f, d_tau
+
+
+@njit(cache=True)
+def _model(xc, tr, p):
+    """(a, J (9-sequence), d_f, d_tau) the law uses: the truth, with the disturbance boxed and,
+    with truth_lowpass_s > 0, replaced by its low-passed state."""
+    d_f, d_tau = _known_disturbance(tr, p)
+    if p[P_LOWPASS] > 0.0:
+        d_f, d_tau = vec3(xc, XC_D_F_KNOWN), vec3(xc, XC_D_TAU_KNOWN)
+    return 1.0 / tr[TRUTH_M], tr[TRUTH_J:TRUTH_J + 9], d_f, d_tau
+
+
+@njit(cache=True)
+def _law(t, xc, y, ref, tr, p, cmd, xcd):
+    """AKBSC at one vehicle: writes ``cmd``, ``xcd``; returns ``known_model_law``'s terms."""
+    a_c, J_c, d_f_c, d_tau_c = _model(xc, tr, p)
+    tm = known_model_step(xc, y, ref, p, a_c, J_c, d_f_c, d_tau_c, cmd, xcd)
+    T = p[P_LOWPASS]
+    if T > 0.0:  # the low-pass x_dot = (d_known - x) / T of the raw (boxed) disturbance
+        d_f, d_tau = _known_disturbance(tr, p)
+        for i in range(3):
+            xcd[XC_D_F_KNOWN + i] = (d_f[i] - xc[XC_D_F_KNOWN + i]) / T
+            xcd[XC_D_TAU_KNOWN + i] = (d_tau[i] - xc[XC_D_TAU_KNOWN + i]) / T
+    return tm
+
+
+@njit(cache=True)
+def evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
+    """AKBSC over K vehicles: writes ``CMD`` (K, CMD_SIZE) and ``XCD`` (K, n_xc)."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            _law(t, XC[k], Y[k], REF[k], TR[k], P[k], CMD[k], XCD[k])
+
+
+@njit(cache=True)
+def project(t, XC, P, active):
+    """Clip u at its floor after a step (RK4 overshoot), in place."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            known_model_project(XC[k], P[k])
+
+
+@njit(cache=True)
+def lyapunov(t, XC, Y, REF, TR, P, V, active):
+    """V of ``known_model_law`` (non-increasing when the truth is exact) into ``V`` (K,)."""
+    cmd = np.empty(CMD_SIZE)
+    xcd = np.empty(XC.shape[1])
+    for k in range(XC.shape[0]):
+        if active[k]:
+            tm = _law(t, XC[k], Y[k], REF[k], TR[k], P[k], cmd, xcd)
+            V[k] = known_model_lyapunov_of(tm, TR[k], P[k])[0]
+
+
+BATCH_LAW = BatchLaw(evaluate, project, lyapunov)
+
+class AKBSC(KnownModelController):
     """All-known backstepping (oracle; reads the truth channel, one sample old).
 
     Args:
@@ -71,6 +158,9 @@ class AKBSC(KnownModelController, Controller):
 
     name = "akbsc"
     needs_truth = True
+    BATCH_LAW = BATCH_LAW
+    _law_kernel = staticmethod(_law)
+    _model_kernel = staticmethod(_model)
 
     def __init__(
         self, m_nominal, J_nominal, gains=None, *, projection=True, u_min=None,
@@ -93,34 +183,21 @@ class AKBSC(KnownModelController, Controller):
         self.d_f_max, self.d_tau_max = float(d_f_max), float(d_tau_max)
         if not (self.d_f_max > 0 and self.d_tau_max > 0):
             raise ConfigError("akbsc: d_f_max and d_tau_max must be > 0")
-        self._known = (np.zeros(3), np.zeros(3))
 
-    def model(self, t, xc, y, r, truth):
+    def _design_params(self) -> list[float]:
+        return [self.d_f_max, self.d_tau_max, self.truth_lowpass_s]
+
+    def _check_truth(self, truth) -> None:
         if truth is None:
             raise InputError(
                 "akbsc is an oracle: it needs the truth channel (Truth with m, J, d_f, d_tau); "
                 "run it through the simulator, which passes it (needs_truth = True)"
             )
-        d_f = np.asarray(truth.d_f, dtype=float)
-        d_tau = np.asarray(truth.d_tau, dtype=float)
-        if self.projection:
-            d_f = np.clip(d_f, -self.d_f_max, self.d_f_max)
-            d_tau = np.clip(d_tau, -self.d_tau_max, self.d_tau_max)
-        if self.n_extra:  # the law uses the low-passed disturbance, the filter the raw one
-            self._known = (d_f, d_tau)
-            d_f, d_tau = xc[2:5], xc[5:8]
-        return 1.0 / float(truth.m), np.asarray(truth.J, dtype=float), d_f, d_tau
-
-    def extra_derivative(self, t, xc, y, r, tm, model) -> np.ndarray:
-        """The low-pass ``x_dot = (d_known - x) / truth_lowpass_s`` (only with T > 0)."""
-        if not self.n_extra:
-            return np.zeros(0)
-        d_f, d_tau = self._known
-        return np.concatenate([d_f - xc[2:5], d_tau - xc[5:8]]) / self.truth_lowpass_s
 
     def estimates(self, xc):
         out = super().estimates(xc)
         if self.n_extra:
-            out["d_f_known"] = xc[2:5].copy()
-            out["d_tau_known"] = xc[5:8].copy()
+            xc = np.asarray(xc, dtype=float)
+            out["d_f_known"] = xc[..., XC_D_F_KNOWN:XC_D_F_KNOWN + 3].copy()
+            out["d_tau_known"] = xc[..., XC_D_TAU_KNOWN:XC_D_TAU_KNOWN + 3].copy()
         return out

@@ -32,17 +32,49 @@ Notation (all re-derived, see docs/errata/ch5.md for where the print differs):
   virtual control ``a_hat u S(e3) omega_d = -P R^T s`` with ``P = I - e3 e3^T``
   (eqs. 5.17-5.19); yaw through ``m(eta) = e3^T W^-1(eta)`` (``psi_dot = m omega``):
   ``m omega_d = -k_psi1 z_psi + psi_d_dot`` (eqs. 5.37-5.38, sign corrected).
+
+Kernels. Every formula here is a compiled scalar function (``uam_pin.jit.njit``) on
+scalars and tuples, which the per-vehicle ``_law`` of each design calls (KERNEL RULES
+of issue 12: ``x * x`` for squares, sums in index order, no NumPy on arrays, so that
+the compiled and the Python code agree bitwise). Conventions of the arguments:
+
+- ``y``, ``ref``, ``tr``: one row of the batch arrays (``uam_pin.types``: STATE_*,
+  REF_*, TRUTH_*), read by index;
+- ``R``: R_b^n as a row-major 9-tuple (:func:`rotation_of`); vectors: 3-sequences
+  (tuples, or row views); results are tuples.
+
+The known-model law of the baselines (:func:`known_model_law`) and their parameter-row
+head (``KM_*``) and object view (:class:`KnownModelController`) live here too.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
 
-from uam_pin.rotations import skew, wrap_angle
-from uam_pin.types import Reference
+from controllers.base import KernelController
+from uam_pin.jit import njit
+from uam_pin.rotations import cross3, dot3, wrap
+from uam_pin.types import (
+    REF_A,
+    REF_J,
+    REF_P,
+    REF_PSI,
+    REF_PSI_DDOT,
+    REF_PSI_DOT,
+    REF_S,
+    REF_V,
+    STATE_ETA,
+    STATE_OMEGA,
+    STATE_P,
+    STATE_R,
+    STATE_V,
+    TRUTH_J,
+    truth_row,
+)
 
 __all__ = [
     "GRAVITY",
@@ -50,10 +82,17 @@ __all__ = [
     "P12",
     "TABLE_5_1",
     "FULL_SIMULATOR_GAINS",
+    "BASELINE_GAINS",
     "PositionTerms",
+    "KnownModelTerms",
+    "KnownModelController",
+    "backstepping_constants",
+    "rotation_of",
+    "vec3",
+    "mat_vec",
+    "mat_t_vec",
     "position_terms",
     "nominal_rates",
-    "backstepping_constants",
     "omega_d_position",
     "yaw_row",
     "yaw_row_dot",
@@ -62,15 +101,12 @@ __all__ = [
     "omega_d_dot_modified",
     "cross_term_z3",
     "project_rate",
-    "project_box",
-    "mass_and_thrust_rates",
+    "project_box3",
     "project_interval",
+    "mass_and_thrust_rates",
     "inertia_box",
-    "BASELINE_GAINS",
-    "KnownModelTerms",
     "known_model_law",
     "known_model_lyapunov",
-    "KnownModelController",
 ]
 
 #: Gravitational acceleration [m/s^2] (uam_pin.model.GRAVITY).
@@ -125,7 +161,7 @@ FULL_SIMULATOR_GAINS: dict[str, dict[str, float]] = {
 
 
 class PositionTerms(NamedTuple):
-    """Backstepping errors of Sec. 5.2, all (3,) NED."""
+    """Backstepping errors of Sec. 5.2, all (3,) NED (the object view of the kernel's tuple)."""
 
     z1: np.ndarray  #: position error [m]
     z2: np.ndarray  #: [m/s]
@@ -134,144 +170,174 @@ class PositionTerms(NamedTuple):
     sigma2: np.ndarray  #: eq. 5.13
     s: np.ndarray  #: sigma1 + k_df sigma2
 
+    @classmethod
+    def of(cls, terms) -> PositionTerms:
+        """From the first six 3-tuples a ``_law`` returns."""
+        return cls(*(np.array(x) for x in terms[:6]))
 
-def backstepping_constants(k1: float, k2: float, k3: float, k_df: float) -> tuple:
+
+# ---------------------------------------------------------------------------------
+# Rows, tuples and rotations
+
+
+@njit(cache=True)
+def rotation_of(y):
+    """R_b^n of a state row, row-major 9-tuple."""
+    i = STATE_R
+    return (y[i], y[i + 1], y[i + 2], y[i + 3], y[i + 4], y[i + 5], y[i + 6], y[i + 7],
+            y[i + 8])
+
+
+@njit(cache=True)
+def vec3(row, i):
+    """``(row[i], row[i + 1], row[i + 2])``."""
+    return (row[i], row[i + 1], row[i + 2])
+
+
+@njit(cache=True)
+def mat_vec(R, x):
+    """``R x`` of a row-major 9-sequence and a 3-sequence (tuple, index-order sums)."""
+    return (R[0] * x[0] + R[1] * x[1] + R[2] * x[2],
+            R[3] * x[0] + R[4] * x[1] + R[5] * x[2],
+            R[6] * x[0] + R[7] * x[1] + R[8] * x[2])
+
+
+@njit(cache=True)
+def mat_t_vec(R, x):
+    """``R^T x`` of a row-major 9-sequence and a 3-sequence (tuple, index-order sums)."""
+    return (R[0] * x[0] + R[3] * x[1] + R[6] * x[2],
+            R[1] * x[0] + R[4] * x[1] + R[7] * x[2],
+            R[2] * x[0] + R[5] * x[1] + R[8] * x[2])
+
+
+# ---------------------------------------------------------------------------------
+# The translational backstepping (eqs. 5.2-5.15)
+
+
+@njit(cache=True)
+def backstepping_constants(k1, k2, k3, k_df):
     """(c1, c2, c3, k_bar) of eqs. 5.12 and Sec. 5.4 (k_bar = the "k" after eq. 5.57)."""
     c1 = k1 * (k1 * k1 - 1.0) - k1 - k2
     c2 = 2.0 - k2 * (k1 + k2) - k1 * k1
     c3 = k1 + k2 + k3
-    k_bar = k1 * k2 + k2 * k3 + k3 * k1 + 2.0 + k_df * (1.0 + (k1 + k2) ** 2)
+    k12 = k1 + k2
+    k_bar = k1 * k2 + k2 * k3 + k3 * k1 + 2.0 + k_df * (1.0 + k12 * k12)
     return c1, c2, c3, k_bar
 
 
-def position_terms(
-    p: np.ndarray,
-    v: np.ndarray,
-    R: np.ndarray,
-    a_hat: float,
-    u: float,
-    d_f_hat: np.ndarray,
-    r: Reference,
-    k1: float,
-    k2: float,
-    k3: float,
-    k_df: float,
-) -> PositionTerms:
-    """z1, z2, z3, sigma1, sigma2 and s (eqs. 5.2-5.13).
+@njit(cache=True)
+def _position_axis(e, ev, g_e3, au_Re3, d_f_hat, a_d, j_d, k1, k2, k_df, c1, c2, c3):
+    """One axis of :func:`position_terms`: e = p - p_d, ev = v - v_d (eqs. 5.2-5.13)."""
+    z1 = e
+    z2 = ev + k1 * z1
+    z3 = g_e3 - au_Re3 + d_f_hat - a_d + (1.0 - k1 * k1) * z1 + (k1 + k2) * z2  # eq. 5.7
+    sigma1 = c1 * z1 + c2 * z2 + c3 * z3 - j_d  # eq. 5.12
+    sigma2 = z2 + (k1 + k2) * z3  # eq. 5.13
+    return z1, z2, z3, sigma1, sigma2, sigma1 + k_df * sigma2
+
+
+@njit(cache=True)
+def position_terms(y, ref, R, au, d_f_hat, k1, k2, k3, k_df):
+    """(z1, z2, z3, sigma1, sigma2, s), six 3-tuples NED (eqs. 5.2-5.13).
 
     Args:
-        p, v: (3,) position [m] and velocity [m/s], NED.
-        R: (3, 3) R_b^n.
-        a_hat: mass-admittance estimate [1/kg]; u: thrust [N]; d_f_hat: (3,) [m/s^2].
-        r: reference with p, v, a, j (jerk) in NED.
+        y, ref: state and reference rows (p, v of y; p, v, a, j of ref).
+        R: R_b^n 9-tuple; au: a_hat u [m/s^2] (mass admittance estimate x thrust);
+        d_f_hat: 3-sequence [m/s^2].
         k1, k2, k3, k_df: gains (k_df = 0 for designs without disturbance adaptation).
     """
     c1, c2, c3, _ = backstepping_constants(k1, k2, k3, k_df)
-    z1 = p - r.p
-    z2 = v - r.v + k1 * z1
-    z3 = (
-        GRAVITY * E3 - (a_hat * u) * R[:, 2] + d_f_hat - r.a + (1.0 - k1 * k1) * z1 + (k1 + k2) * z2
-    )  # eq. 5.7
-    sigma1 = c1 * z1 + c2 * z2 + c3 * z3 - r.j  # eq. 5.12
-    sigma2 = z2 + (k1 + k2) * z3  # eq. 5.13
-    return PositionTerms(z1, z2, z3, sigma1, sigma2, sigma1 + k_df * sigma2)
+    ax = _position_axis(y[STATE_P] - ref[REF_P], y[STATE_V] - ref[REF_V], 0.0, au * R[2],
+                        d_f_hat[0], ref[REF_A], ref[REF_J], k1, k2, k_df, c1, c2, c3)
+    ay = _position_axis(y[STATE_P + 1] - ref[REF_P + 1], y[STATE_V + 1] - ref[REF_V + 1], 0.0,
+                        au * R[5], d_f_hat[1], ref[REF_A + 1], ref[REF_J + 1], k1, k2, k_df,
+                        c1, c2, c3)
+    az = _position_axis(y[STATE_P + 2] - ref[REF_P + 2], y[STATE_V + 2] - ref[REF_V + 2],
+                        GRAVITY, au * R[8], d_f_hat[2], ref[REF_A + 2], ref[REF_J + 2], k1, k2,
+                        k_df, c1, c2, c3)
+    return ((ax[0], ay[0], az[0]), (ax[1], ay[1], az[1]), (ax[2], ay[2], az[2]),
+            (ax[3], ay[3], az[3]), (ax[4], ay[4], az[4]), (ax[5], ay[5], az[5]))
 
 
-def nominal_rates(
-    pt: PositionTerms,
-    R: np.ndarray,
-    omega: np.ndarray,
-    a_hat: float,
-    u: float,
-    d_au: float,
-    d_f_hat_dot: np.ndarray,
-    r: Reference,
-    k1: float,
-    k2: float,
-    k3: float,
-    k_df: float,
-) -> np.ndarray:
-    """s_bar: the known part of ds/dt (sigma_bar_1 + k_df sigma_bar_2, eqs. 5.49, 5.52 corrected).
-
-    Args:
-        pt: position terms; R, omega: attitude and body rate [rad/s] FRD.
-        d_au: d/dt (a_hat u) [N/kg/s] (= e3^T R^T s under the thrust law 5.15).
-        d_f_hat_dot: (3,) rate of the disturbance estimate [m/s^3].
-        r: reference, uses jerk ``j`` and snap ``s``.
-
-    Returns:
-        (3,) s_bar with ``ds/dt = s_bar + k_bar (-a_tilde u R e3 + d_f_tilde)``.
-    """
-    c1, c2, c3, _ = backstepping_constants(k1, k2, k3, k_df)
-    z1_dot = -k1 * pt.z1 + pt.z2  # eq. 5.4
-    z2n_dot = pt.z3 - pt.z1 - k2 * pt.z2  # eq. 5.8 without the unknowns
-    # R S(omega) e3 = R (omega x e3)
-    RSe3 = R @ np.array([omega[1], -omega[0], 0.0])
-    z3n_dot = (
-        -d_au * R[:, 2]
-        - (a_hat * u) * RSe3
-        + d_f_hat_dot
-        - r.j
-        + (1.0 - k1 * k1) * z1_dot
-        + (k1 + k2) * z2n_dot
-    )  # eq. 5.9 without the unknowns
-    sigma1_bar = c1 * z1_dot + c2 * z2n_dot + c3 * z3n_dot - r.s
+@njit(cache=True)
+def _rates_axis(z1, z2, z3, Re3, RSe3, d_f_hat_dot, j_d, snap_d, au, d_au, k1, k2, k_df, c1, c2,
+                c3):
+    """One axis of :func:`nominal_rates` (eqs. 5.4, 5.8, 5.9 without the unknowns)."""
+    z1_dot = -k1 * z1 + z2  # eq. 5.4
+    z2n_dot = z3 - z1 - k2 * z2  # eq. 5.8 without the unknowns
+    z3n_dot = (-d_au * Re3 - au * RSe3 + d_f_hat_dot - j_d + (1.0 - k1 * k1) * z1_dot
+               + (k1 + k2) * z2n_dot)  # eq. 5.9 without the unknowns
+    sigma1_bar = c1 * z1_dot + c2 * z2n_dot + c3 * z3n_dot - snap_d
     sigma2_bar = z2n_dot + (k1 + k2) * z3n_dot
     return sigma1_bar + k_df * sigma2_bar
 
 
-def omega_d_position(R: np.ndarray, a_hat: float, u: float, s: np.ndarray) -> tuple[float, float]:
+@njit(cache=True)
+def nominal_rates(z1, z2, z3, R, omega, au, d_au, d_f_hat_dot, ref, k1, k2, k3, k_df):
+    """s_bar: the known part of ds/dt (sigma_bar_1 + k_df sigma_bar_2, eqs. 5.49, 5.52 corrected).
+
+    Args:
+        z1, z2, z3: position terms; R: 9-tuple; omega: body rate [rad/s] FRD.
+        au: a_hat u; d_au: d/dt (a_hat u) [N/kg/s] (= e3^T R^T s under the thrust law 5.15).
+        d_f_hat_dot: 3-sequence, rate of the disturbance estimate [m/s^3].
+        ref: reference row (jerk and snap).
+
+    Returns:
+        3-tuple s_bar with ``ds/dt = s_bar + k_bar (-a_tilde u R e3 + d_f_tilde)``.
+    """
+    c1, c2, c3, _ = backstepping_constants(k1, k2, k3, k_df)
+    RSe3 = mat_vec(R, (omega[1], -omega[0], 0.0))  # R S(omega) e3 = R (omega x e3)
+    return (
+        _rates_axis(z1[0], z2[0], z3[0], R[2], RSe3[0], d_f_hat_dot[0], ref[REF_J],
+                    ref[REF_S], au, d_au, k1, k2, k_df, c1, c2, c3),
+        _rates_axis(z1[1], z2[1], z3[1], R[5], RSe3[1], d_f_hat_dot[1], ref[REF_J + 1],
+                    ref[REF_S + 1], au, d_au, k1, k2, k_df, c1, c2, c3),
+        _rates_axis(z1[2], z2[2], z3[2], R[8], RSe3[2], d_f_hat_dot[2], ref[REF_J + 2],
+                    ref[REF_S + 2], au, d_au, k1, k2, k_df, c1, c2, c3),
+    )
+
+
+# ---------------------------------------------------------------------------------
+# The angular-velocity command omega_d (eqs. 5.17-5.19, 5.37-5.38) and its rate
+
+
+@njit(cache=True)
+def omega_d_position(R, au, s):
     """(omega_d1, omega_d2) [rad/s] of eqs. 5.18, 5.19: ``a_hat u S(e3) omega_d = -P R^T s``."""
-    w = (R.T @ s) / (a_hat * u)
-    return -w[1], w[0]
+    w = mat_t_vec(R, s)
+    return -(w[1] / au), w[0] / au
 
 
-def yaw_row(eta: np.ndarray) -> np.ndarray:
-    """m(eta) = e3^T W^-1(eta), (3,): ``psi_dot = m @ omega`` (eq. 2.4)."""
-    phi, theta = eta[0], eta[1]
+@njit(cache=True)
+def yaw_row(phi, theta):
+    """m(eta) = e3^T W^-1(eta), 3-tuple: ``psi_dot = m . omega`` (eq. 2.4)."""
     ct = math.cos(theta)
-    return np.array([0.0, math.sin(phi) / ct, math.cos(phi) / ct])
+    return (0.0, math.sin(phi) / ct, math.cos(phi) / ct)
 
 
-def yaw_row_dot(eta: np.ndarray, omega: np.ndarray) -> np.ndarray:
-    """d/dt m(eta) along eta_dot = W^-1 omega, (3,) (the e3^T d(W^-1)/dt of eq. 5.74)."""
-    phi, theta = eta[0], eta[1]
+@njit(cache=True)
+def yaw_row_dot(phi, theta, omega):
+    """d/dt m(eta) along eta_dot = W^-1 omega, 3-tuple (the e3^T d(W^-1)/dt of eq. 5.74)."""
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
     phi_dot = omega[0] + (sf * omega[1] + cf * omega[2]) * st / ct
     theta_dot = cf * omega[1] - sf * omega[2]
-    return np.array(
-        [
-            0.0,
-            (cf * phi_dot * ct + sf * st * theta_dot) / (ct * ct),
-            (-sf * phi_dot * ct + cf * st * theta_dot) / (ct * ct),
-        ]
-    )
+    return (0.0, (cf * phi_dot * ct + sf * st * theta_dot) / (ct * ct),
+            (-sf * phi_dot * ct + cf * st * theta_dot) / (ct * ct))
 
 
-def omega_d_yaw(m: np.ndarray, target: float, omega_d2: float) -> float:
-    """omega_d3 from ``m @ omega_d = target`` (eqs. 5.38, 5.75, omega_d2-term sign fixed).
+@njit(cache=True)
+def omega_d_yaw(m, target, omega_d2):
+    """omega_d3 from ``m . omega_d = target`` (eqs. 5.38, 5.75, omega_d2-term sign fixed).
 
     ``omega_d3 = (c_theta / c_phi) (target - (s_phi / c_theta) omega_d2)``.
     """
     return (target - m[1] * omega_d2) / m[2]
 
 
-def omega_d_dot_absc(
-    R: np.ndarray,
-    omega: np.ndarray,
-    eta: np.ndarray,
-    a_hat: float,
-    u: float,
-    d_au: float,
-    s: np.ndarray,
-    s_dot: np.ndarray,
-    omega_d: np.ndarray,
-    z_psi: float,
-    psi_d_dot: float,
-    psi_d_ddot: float,
-    k_psi1: float,
-) -> np.ndarray:
+@njit(cache=True)
+def omega_d_dot_absc(R, omega, phi, theta, au, d_au, s, s_dot, omega_d, psi_d_dot, psi_d_ddot,
+                     k_psi1):
     """Algebraic time derivative of the omega_d of eqs. 5.18, 5.19, 5.38 (eqs. 5.45-5.55 corrected).
 
     Differentiating ``a_hat u S(e3) omega_d = -P R^T s`` gives
@@ -279,49 +345,32 @@ def omega_d_dot_absc(
     differentiating ``m omega_d = -k_psi1 z_psi + psi_d_dot`` gives omega_d_dot3.
 
     Args:
-        s_dot: (3,) ds/dt. The known-parameter designs pass ``s_bar`` (exact when
-            the model is exact); a test passes ``s_bar + k_bar delta`` from the truth
-            (eq. 5.55) to get the exact derivative of ABSC's omega_d.
-        Others: as in :func:`nominal_rates`, omega_d (3,), z_psi [rad], psi_d rates.
+        R, omega, (phi, theta): attitude (9-tuple, rate [rad/s] FRD, ZYX roll and pitch).
+        au, d_au: a_hat u and its rate. s: 3-sequence.
+        s_dot: ds/dt. The known-parameter designs pass ``s_bar`` (exact when the model
+            is exact); ABSC's ``lyapunov_terms`` passes ``s_bar + k_bar delta`` from the
+            truth (eq. 5.55) to get the exact derivative of ABSC's omega_d.
+        omega_d: 3-sequence; psi_d_dot, psi_d_ddot: yaw reference rates; k_psi1: gain.
 
     Returns:
-        (3,) omega_d_dot [rad/s^2] FRD.
+        3-tuple omega_d_dot [rad/s^2] FRD.
     """
-    au = a_hat * u
-    rhs = (
-        -d_au * np.array([-omega_d[1], omega_d[0], 0.0])
-        + P12 @ (skew(omega) @ (R.T @ s))
-        - P12 @ (R.T @ s_dot)
-    ) / au
-    wd1, wd2 = rhs[1], -rhs[0]
-    m = yaw_row(eta)
-    m_dot = yaw_row_dot(eta, omega)
-    z_psi_dot = float(m @ omega) - psi_d_dot
+    c = cross3(omega, mat_t_vec(R, s))  # S(omega) R^T s
+    RTs_dot = mat_t_vec(R, s_dot)
+    rhs0 = (-d_au * -omega_d[1] + c[0] - RTs_dot[0]) / au
+    rhs1 = (-d_au * omega_d[0] + c[1] - RTs_dot[1]) / au
+    wd1, wd2 = rhs1, -rhs0
+    m = yaw_row(phi, theta)
+    m_dot = yaw_row_dot(phi, theta, omega)
+    z_psi_dot = dot3(m, omega) - psi_d_dot
     target_dot = -k_psi1 * z_psi_dot + psi_d_ddot
-    wd3 = (target_dot - float(m_dot @ omega_d) - m[1] * wd2) / m[2]
-    return np.array([wd1, wd2, wd3])
+    return wd1, wd2, (target_dot - dot3(m_dot, omega_d) - m[1] * wd2) / m[2]
 
 
-def omega_d_dot_modified(
-    pt: PositionTerms,
-    R: np.ndarray,
-    omega: np.ndarray,
-    eta: np.ndarray,
-    a_hat: float,
-    u: float,
-    s_bar: np.ndarray,
-    z_omega: np.ndarray,
-    z_psi1: float,
-    z_psi2: float,
-    k_omega: float,
-    k_df: float,
-    k_bar: float,
-    k_psi1: float,
-    k_psi2: float,
-    psi_d_ddot: float,
-    D_psi: float = 1.0,
-) -> np.ndarray:
-    """omega_d_dot of the modified design, eqs. 5.66-5.68 and 5.75 (corrected).
+@njit(cache=True)
+def omega_d_dot_modified(z3, s, R, omega, phi, theta, au, s_bar, z_omega, z_psi1, z_psi2,
+                         k_omega, k_df, k_bar, k_psi1, k_psi2, psi_d_ddot, D_psi):
+    """omega_d_dot of the modified design, eqs. 5.66-5.68 and 5.75 (corrected), 3-tuple.
 
     ``a_hat u S(omega_d_dot) e3 = q`` with (eq. 5.66, third row dropped by P)::
 
@@ -339,90 +388,92 @@ def omega_d_dot_modified(
     then ``-(1 - k_psi1^2 D) s - (k_psi1 D + k_psi2) z_psi2 - m_dot omega + psi_d_ddot``,
     which is eq. 5.75 for D = 1.
     """
-    au = a_hat * u
-    RTs = R.T @ pt.s
-    RTz3 = R.T @ pt.z3
-    Se3 = np.array([omega[1], -omega[0], 0.0])  # S(omega) e3
-    q = (
-        k_omega * z_omega
-        + (1.0 + k_df * k_bar) * (P12 @ RTz3)
-        - RTs[2] * Se3
-        - P12 @ (skew(omega) @ RTs)
-        + P12 @ (R.T @ s_bar)
-    )
-    wd1, wd2 = -q[1] / au, q[0] / au
-    m = yaw_row(eta)
-    m_dot = yaw_row_dot(eta, omega)
-    rhs_psi = (
-        -(1.0 - k_psi1 * k_psi1 * D_psi) * z_psi1
-        - (k_psi1 * D_psi + k_psi2) * z_psi2
-        - float(m_dot @ omega)
-        + psi_d_ddot
-    )
-    return np.array([wd1, wd2, (rhs_psi - m[1] * wd2) / m[2]])
+    RTs = mat_t_vec(R, s)
+    RTz3 = mat_t_vec(R, z3)
+    RTs_bar = mat_t_vec(R, s_bar)
+    c = cross3(omega, RTs)  # S(omega) R^T s = -S(omega)^T R^T s
+    kz = 1.0 + k_df * k_bar
+    q0 = k_omega * z_omega[0] + kz * RTz3[0] - RTs[2] * omega[1] - c[0] + RTs_bar[0]
+    q1 = k_omega * z_omega[1] + kz * RTz3[1] - RTs[2] * -omega[0] - c[1] + RTs_bar[1]
+    wd1, wd2 = -q1 / au, q0 / au
+    m = yaw_row(phi, theta)
+    m_dot = yaw_row_dot(phi, theta, omega)
+    rhs_psi = (-(1.0 - k_psi1 * k_psi1 * D_psi) * z_psi1 - (k_psi1 * D_psi + k_psi2) * z_psi2
+               - dot3(m_dot, omega) + psi_d_ddot)
+    return wd1, wd2, (rhs_psi - m[1] * wd2) / m[2]
 
 
-def cross_term_z3(R: np.ndarray, a_hat: float, u: float, z3: np.ndarray) -> np.ndarray:
-    """``a_hat u S(e3)^T R^T z3`` (3,), the coupling the torque must cancel (eqs. 5.30, 5.41).
+@njit(cache=True)
+def cross_term_z3(R, au, z3):
+    """``a_hat u S(e3)^T R^T z3`` (3-tuple), the coupling the torque must cancel (eqs. 5.30, 5.41).
 
     The print has ``R^T S^T(e3)``; the derivation ``z3^T a_hat u R S(e3) z4`` gives
     ``S(e3)^T R^T``. ``S(e3)^T x = (x2, -x1, 0)``.
     """
-    w = R.T @ z3
-    return (a_hat * u) * np.array([w[1], -w[0], 0.0])
+    w = mat_t_vec(R, z3)
+    return au * w[1], au * -w[0], 0.0
 
 
-def project_rate(
-    value: float, rate: float, lower: float, enabled: bool, upper: float = math.inf
-) -> tuple[float, bool]:
-    """Projection keeping a scalar state in ``[lower, upper]`` (the guard of a_hat > 0, u > 0).
+# ---------------------------------------------------------------------------------
+# Projections of the adaptive and internal states
+
+
+@njit(cache=True)
+def project_rate(value, rate, lower, upper, enabled):
+    """Projection keeping a scalar state in ``[lower, upper]`` (a_hat > 0, u > 0, boxes).
 
     Returns ``(rate', acted)`` with ``rate' = 0`` when the state is at (or beyond) a
     bound and the rate points outwards, else the rate unchanged. For an estimate
     whose true value lies inside the bounds this never increases a Lyapunov
     function with the term ``(true - value)^2 / (2 gain)`` (standard projection
     argument: the removed term has the sign of ``-(true - value) * rate <= 0``).
+    A box ``|value| <= b`` is ``lower = -b, upper = b``; a floor is ``upper = inf``.
     """
     if enabled and ((value <= lower and rate < 0.0) or (value >= upper and rate > 0.0)):
         return 0.0, True
     return rate, False
 
 
-def project_box(
-    value: np.ndarray, rate: np.ndarray, bound: float, enabled: bool
-) -> tuple[np.ndarray, bool]:
-    """Componentwise projection keeping ``|value_i| <= bound`` (disturbance estimates).
+@njit(cache=True)
+def project_box3(value, rate, bound, enabled):
+    """:func:`project_rate` per component in the box ``|value_i| <= bound``: (3-tuple, acted)."""
+    r0, a0 = project_rate(value[0], rate[0], -bound, bound, enabled)
+    r1, a1 = project_rate(value[1], rate[1], -bound, bound, enabled)
+    r2, a2 = project_rate(value[2], rate[2], -bound, bound, enabled)
+    return (r0, r1, r2), a0 or a1 or a2
 
-    Zeroes each rate component that points outwards at the bound; returns
-    ``(rate', acted)``. Lyapunov-safe when the true value lies in the box (same
-    argument as :func:`project_rate`, per component).
+
+def project_interval(value, rate, lower, upper, enabled: bool) -> tuple[np.ndarray, bool]:
+    """:func:`project_rate` per component of arrays (the inertia box): ``(rate', acted)``."""
+    out = np.array(rate, dtype=float)
+    acted = False
+    for i in range(out.shape[0]):
+        out[i], a = project_rate(float(value[i]), float(out[i]), float(lower[i]),
+                                 float(upper[i]), bool(enabled))
+        acted = acted or a
+    return out, acted
+
+
+@njit(cache=True)
+def mass_and_thrust_rates(lam, sigma2, Re3, RTs2, a_hat, u, a_hat_min, a_hat_max, u_min, u_max,
+                          projection):
+    """Adaptive mass law and thrust state of ABSC and modified ABSC, projected.
+
+    ``a_hat_dot = -lambda u sigma2^T R e3`` (eq. 5.21 = 5.62, on the estimate) and the
+    thrust state ``w = a_hat u`` with ``w_dot = e3^T R^T s`` (eq. 5.15 = 5.64; RTs2 is
+    that third component), each kept in its interval by ``project_rate``. While the
+    thrust sits at its ceiling ``u_max`` the position error no longer tells the mass,
+    so both rates pause (conditional integration; never active near hover).
+
+    Returns:
+        (a_hat_dot, w_dot, a_projection_acted, u_projection_acted).
     """
-    if not enabled:
-        return rate, False
-    out = (value >= bound) & (rate > 0.0) | (value <= -bound) & (rate < 0.0)
-    if not np.any(out):
-        return rate, False
-    rate = rate.copy()
-    rate[out] = 0.0
-    return rate, True
-
-
-def project_interval(
-    value: np.ndarray, rate: np.ndarray, lower: np.ndarray, upper: np.ndarray, enabled: bool
-) -> tuple[np.ndarray, bool]:
-    """Componentwise projection keeping ``lower_i <= value_i <= upper_i`` (inertia estimates).
-
-    As :func:`project_box` with per-component bounds; Lyapunov-safe when the true
-    value lies inside the interval.
-    """
-    if not enabled:
-        return rate, False
-    out = (value >= upper) & (rate > 0.0) | (value <= lower) & (rate < 0.0)
-    if not np.any(out):
-        return rate, False
-    rate = rate.copy()
-    rate[out] = 0.0
-    return rate, True
+    a_dot, act_a = project_rate(a_hat, -lam * u * dot3(sigma2, Re3), a_hat_min, a_hat_max,
+                                projection)
+    d_au, act_u = project_rate(a_hat * u, RTs2, a_hat * u_min, a_hat * u_max, projection)
+    if act_u and u >= u_max:
+        a_dot, d_au = 0.0, 0.0
+    return a_dot, d_au, act_a, act_u
 
 
 def inertia_box(
@@ -447,9 +498,8 @@ def inertia_box(
     return np.minimum(lower, J_v_hat0), np.maximum(upper, J_v_hat0)
 
 
-# ---------------------------------------------------------------------------
+# ---------------------------------------------------------------------------------
 # Known-model backstepping: the common law of the baselines of Sec. 5.6
-# ---------------------------------------------------------------------------
 
 #: Gains of the known-model baselines: the Table 5.1 values of the same names
 #: (Sec. 5.6: "similar controller gains for each approach").
@@ -459,9 +509,16 @@ BASELINE_GAINS: dict[str, object] = {
     "gamma4": 1.0,  # Lyapunov weight of z4 (1 = thesis), see controllers/absc.py
 }
 
+#: Parameter-row head of the baselines (``KnownModelController.params``), float64:
+#: k1 0, k2 1, k3 2, k4 3:6 (diag), k_psi1 6, gamma4 7, u_min [N] 8, projection 9 (0/1),
+#: m_nominal [kg] 10, J_nominal 11:20 (row-major [kg m^2]). Each design appends its own
+#: columns from ``KM_SIZE`` on.
+KM_K1, KM_K2, KM_K3, KM_K4, KM_K_PSI1, KM_GAMMA4 = 0, 1, 2, 3, 6, 7
+KM_U_MIN, KM_PROJECTION, KM_M_NOMINAL, KM_J_NOMINAL, KM_SIZE = 8, 9, 10, 11, 20
+
 
 class KnownModelTerms(NamedTuple):
-    """Intermediate quantities of :func:`known_model_law`."""
+    """Intermediate quantities of :func:`known_model_law` (object view, arrays)."""
 
     pt: PositionTerms
     z_psi: float
@@ -473,19 +530,17 @@ class KnownModelTerms(NamedTuple):
     u_projected: bool
     tau: np.ndarray
 
+    @classmethod
+    def of(cls, tm) -> KnownModelTerms:
+        """From the tuple :func:`known_model_law` returns."""
+        return cls(PositionTerms.of(tm), float(tm[6]), np.array(tm[7]), np.array(tm[8]),
+                   np.array(tm[9]), np.array(tm[10]), float(tm[11]), bool(tm[12]),
+                   np.array(tm[13]))
 
-def known_model_law(
-    y,
-    r: Reference,
-    u: float,
-    a_c: float,
-    J_c: np.ndarray,
-    d_f_c: np.ndarray,
-    d_tau_c: np.ndarray,
-    gains: dict,
-    u_min: float,
-    projection: bool,
-) -> KnownModelTerms:
+
+@njit(cache=True)
+def known_model_law(y, ref, u, a_c, J_c, d_f_c, d_tau_c, k1, k2, k3, k4, k_psi1, gamma4, u_min,
+                    projection):
     """Backstepping of Sec. 5.2-5.3 with a *given* model and no adaptation (AKBSC/UDBSC/DOBSC).
 
     It is the ABSC law with the estimates replaced by the model values
@@ -504,61 +559,101 @@ def known_model_law(
     (eq. 5.44 without estimation errors). d_f_c is treated as constant in omega_d_dot.
 
     Args:
-        y: VehicleState; r: Reference; u: thrust state [N].
-        a_c: model mass admittance [1/kg]; J_c: (3, 3) [kg m^2]; d_f_c (3,) [m/s^2] NED;
-        d_tau_c (3,) [N m] FRD. gains: dict with k1, k2, k3, k4, k_psi1.
+        y, ref: state and reference rows; u: thrust state [N].
+        a_c: model mass admittance [1/kg]; J_c: 9-sequence [kg m^2]; d_f_c: 3-sequence
+            [m/s^2] NED; d_tau_c: 3-sequence [N m] FRD.
+        k1, k2, k3, k4 (3-sequence), k_psi1, gamma4: gains.
         u_min, projection: the u > 0 guard (see ``project_rate``).
+
+    Returns:
+        (z1, z2, z3, sigma1, sigma2, s, z_psi, m, omega_d, omega_d_dot, z4, u_dot,
+        u_projected, tau), the 3-vectors as tuples.
     """
-    k1, k2, k3 = gains["k1"], gains["k2"], gains["k3"]
-    R, omega = y.R, y.omega
-    pt = position_terms(y.p, y.v, R, a_c, u, d_f_c, r, k1, k2, k3, 0.0)
-    u_dot, acted = project_rate(u, float(R[:, 2] @ pt.s) / a_c, u_min, projection)
+    R = rotation_of(y)
+    omega = vec3(y, STATE_OMEGA)
+    au = a_c * u
+    z1, z2, z3, sigma1, sigma2, s = position_terms(y, ref, R, au, d_f_c, k1, k2, k3, 0.0)
+    Re3 = (R[2], R[5], R[8])
+    u_dot, acted = project_rate(u, dot3(Re3, s) / a_c, u_min, math.inf, projection)
     d_au = a_c * u_dot
-    wd1, wd2 = omega_d_position(R, a_c, u, pt.s)
-    eta = y.eta
-    m = yaw_row(eta)
-    z_psi = wrap_angle(eta[2] - r.psi)
-    wd3 = omega_d_yaw(m, -gains["k_psi1"] * z_psi + r.psi_dot, wd2)
-    omega_d = np.array([wd1, wd2, wd3])
-    s_bar = nominal_rates(pt, R, omega, a_c, u, d_au, np.zeros(3), r, k1, k2, k3, 0.0)
-    omega_d_dot = omega_d_dot_absc(
-        R, omega, eta, a_c, u, d_au, pt.s, s_bar, omega_d, z_psi, r.psi_dot, r.psi_ddot,
-        gains["k_psi1"],
-    )
-    z4 = omega - omega_d
+    wd1, wd2 = omega_d_position(R, au, s)
+    phi, theta, psi = y[STATE_ETA], y[STATE_ETA + 1], y[STATE_ETA + 2]
+    m = yaw_row(phi, theta)
+    z_psi = wrap(psi - ref[REF_PSI])
+    omega_d = (wd1, wd2, omega_d_yaw(m, -k_psi1 * z_psi + ref[REF_PSI_DOT], wd2))
+    s_bar = nominal_rates(z1, z2, z3, R, omega, au, d_au, (0.0, 0.0, 0.0), ref, k1, k2, k3, 0.0)
+    omega_d_dot = omega_d_dot_absc(R, omega, phi, theta, au, d_au, s, s_bar, omega_d,
+                                   ref[REF_PSI_DOT], ref[REF_PSI_DDOT], k_psi1)
+    z4 = (omega[0] - omega_d[0], omega[1] - omega_d[1], omega[2] - omega_d[2])
+    cz = cross_term_z3(R, au, z3)
+    gyro = cross3(omega, mat_vec(J_c, omega))
+    J_wdd = mat_vec(J_c, omega_d_dot)
     tau = (
-        -(z_psi * m + cross_term_z3(R, a_c, u, pt.z3)) / gains["gamma4"]
-        - gains["k4"] * z4
-        + np.cross(omega, J_c @ omega)
-        + J_c @ omega_d_dot
-        - d_tau_c
+        -(z_psi * m[0] + cz[0]) / gamma4 - k4[0] * z4[0] + gyro[0] + J_wdd[0] - d_tau_c[0],
+        -(z_psi * m[1] + cz[1]) / gamma4 - k4[1] * z4[1] + gyro[1] + J_wdd[1] - d_tau_c[1],
+        -(z_psi * m[2] + cz[2]) / gamma4 - k4[2] * z4[2] + gyro[2] + J_wdd[2] - d_tau_c[2],
     )
-    return KnownModelTerms(pt, z_psi, m, omega_d, omega_d_dot, z4, u_dot, acted, tau)
+    return (z1, z2, z3, sigma1, sigma2, s, z_psi, m, omega_d, omega_d_dot, z4, u_dot, acted,
+            tau)
 
 
-def known_model_lyapunov(tm: KnownModelTerms, J: np.ndarray, gains: dict) -> tuple[float, float]:
-    """(V, dissipation) of :func:`known_model_law` with the true inertia J."""
-    pt = tm.pt
-    gam = gains["gamma4"]
-    V = 0.5 * (pt.z1 @ pt.z1 + pt.z2 @ pt.z2 + pt.z3 @ pt.z3 + tm.z_psi**2)
-    V += 0.5 * gam * tm.z4 @ (J @ tm.z4)
-    diss = (
-        gains["k1"] * pt.z1 @ pt.z1 + gains["k2"] * pt.z2 @ pt.z2 + gains["k3"] * pt.z3 @ pt.z3
-        + gam * gains["k4"] * tm.z4 @ tm.z4 + gains["k_psi1"] * tm.z_psi**2
-    )
-    return float(V), float(diss)
+@njit(cache=True)
+def known_model_lyapunov(tm, J, k1, k2, k3, k4, k_psi1, gamma4):
+    """(V, dissipation) of :func:`known_model_law`'s terms ``tm`` with the true J (9-sequence)."""
+    z1, z2, z3, z_psi, z4 = tm[0], tm[1], tm[2], tm[6], tm[10]
+    zz1, zz2, zz3 = dot3(z1, z1), dot3(z2, z2), dot3(z3, z3)
+    V = 0.5 * (zz1 + zz2 + zz3 + z_psi * z_psi) + 0.5 * gamma4 * dot3(z4, mat_vec(J, z4))
+    diss = (k1 * zz1 + k2 * zz2 + k3 * zz3
+            + gamma4 * (k4[0] * z4[0] * z4[0] + k4[1] * z4[1] * z4[1] + k4[2] * z4[2] * z4[2])
+            + k_psi1 * z_psi * z_psi)
+    return V, diss
 
 
-class KnownModelController:
-    """Mixin with the state handling shared by AKBSC, UDBSC and DOBSC.
+@njit(cache=True)
+def known_model_step(xc, y, ref, p, a_c, J_c, d_f_c, d_tau_c, cmd, xcd):
+    """The baselines' common step: :func:`known_model_law` with the ``KM_*`` gains of ``p``.
 
-    State ``xc = [u, proj_u_time, *extra]``; subclasses set ``n_extra``, implement
-    ``model(t, xc, y, r, truth) -> (a_c, J_c, d_f_c, d_tau_c)`` and, if they have
-    extra states (observers), ``extra_derivative(t, xc, y, r, tm, model) -> (n_extra,)``.
-    Concrete classes also inherit ``controllers.base.Controller``.
+    Writes ``cmd = [u, tau]`` and ``xcd[0:2] = [u_dot, projection acted (0/1)]`` (the state
+    head ``xc = [u, proj_u_time, ...]``) and returns the law's terms.
+    """
+    tm = known_model_law(y, ref, xc[0], a_c, J_c, d_f_c, d_tau_c, p[KM_K1], p[KM_K2], p[KM_K3],
+                         vec3(p, KM_K4), p[KM_K_PSI1], p[KM_GAMMA4], p[KM_U_MIN],
+                         p[KM_PROJECTION] != 0.0)
+    tau = tm[13]
+    cmd[0] = xc[0]
+    cmd[1], cmd[2], cmd[3] = tau[0], tau[1], tau[2]
+    xcd[0] = tm[11]
+    xcd[1] = 1.0 if tm[12] else 0.0
+    return tm
+
+
+@njit(cache=True)
+def known_model_lyapunov_of(tm, tr, p):
+    """(V, dissipation) of :func:`known_model_lyapunov`: ``KM_*`` gains of p, J of the truth."""
+    return known_model_lyapunov(tm, tr[TRUTH_J:TRUTH_J + 9], p[KM_K1], p[KM_K2], p[KM_K3],
+                                vec3(p, KM_K4), p[KM_K_PSI1], p[KM_GAMMA4])
+
+
+@njit(cache=True)
+def known_model_project(xc, p):
+    """Clip u at its floor after a step (projection overshoot of RK4), in place."""
+    if p[KM_PROJECTION] != 0.0 and xc[0] < p[KM_U_MIN]:
+        xc[0] = p[KM_U_MIN]
+
+
+class KnownModelController(KernelController):
+    """Object view shared by AKBSC, UDBSC and DOBSC over their batch kernels.
+
+    State ``xc = [u, proj_u_time, *extra]``; parameter row ``[KM_* head, *design]``.
+    Subclasses set ``n_extra`` (or an instance attribute), ``_law_kernel`` (the module's
+    per-vehicle ``_law``), ``_model_kernel`` (its ``_model(xc, tr, p) -> (a_c, J_c,
+    d_f_c, d_tau_c)``), ``BATCH_LAW`` and ``_design_params()`` (the columns after the head).
     """
 
     n_extra = 0
+    BATCH_LAW = None
+    _law_kernel: Callable
+    _model_kernel: Callable
 
     def _init_common(self, m_nominal, J_nominal, gains, projection, u_min):
         from controllers.gains import resolve_gains
@@ -573,8 +668,20 @@ class KnownModelController:
         self.J_nominal = J_nominal
         self.projection = bool(projection)
         self.u_min = 0.05 * m_nominal * GRAVITY if u_min is None else float(u_min)
-        self._cache_key = None
-        self._cache_val = None
+
+    def batch_law(self):
+        return self.BATCH_LAW
+
+    def params(self) -> np.ndarray:
+        """The parameter row: the ``KM_*`` head, then the design's columns (module docstring)."""
+        g = self.gains
+        head = [g["k1"], g["k2"], g["k3"], *np.broadcast_to(g["k4"], 3), g["k_psi1"],
+                g["gamma4"], self.u_min, float(self.projection), self.m_nominal,
+                *self.J_nominal.reshape(9)]
+        return np.array(head + list(self._design_params()), dtype=float)
+
+    def _design_params(self) -> list[float]:
+        return []
 
     def x0(self) -> np.ndarray:
         """u(0) = m_nominal g (hover thrust of the nominal mass), extra states 0."""
@@ -582,73 +689,35 @@ class KnownModelController:
         xc[0] = self.m_nominal * GRAVITY
         return xc
 
-    def model(self, t, xc, y, r, truth):  # pragma: no cover - abstract
-        raise NotImplementedError
+    def _check_truth(self, truth) -> None:
+        """Subclasses that read the truth raise InputError here when it is missing."""
 
-    def extra_derivative(self, t, xc, y, r, tm, model) -> np.ndarray:
-        return np.zeros(self.n_extra)
+    def evaluate(self, t, xc, y, r, truth=None):
+        if self.needs_truth:
+            self._check_truth(truth)
+        return super().evaluate(t, xc, y, r, truth)
 
     def terms(self, t, xc, y, r, truth=None):
-        """(KnownModelTerms, model, xc_dot) at (t, xc, y, r, truth), cached for one call."""
-        key = (t, xc.tobytes(), y.p.tobytes(), y.v.tobytes(), y.R.tobytes(), y.omega.tobytes(),
-               id(truth))
-        if key == self._cache_key:
-            return self._cache_val
-        model = self.model(t, xc, y, r, truth)
-        a_c, J_c, d_f_c, d_tau_c = model
-        tm = known_model_law(
-            y, r, float(xc[0]), a_c, J_c, d_f_c, d_tau_c, self.gains, self.u_min, self.projection
-        )
-        xc_dot = np.empty_like(xc)
-        xc_dot[0] = tm.u_dot
-        xc_dot[1] = 1.0 if tm.u_projected else 0.0
-        xc_dot[2:] = self.extra_derivative(t, xc, y, r, tm, model)
-        out = (tm, model, xc_dot)
-        self._cache_key, self._cache_val = key, out
-        return out
+        """(KnownModelTerms, model, xc_dot) at (t, xc, y, r, truth): the law's own terms."""
+        if self.needs_truth:
+            self._check_truth(truth)
+        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
+        cmd, xcd = np.empty(4), np.empty(XC.shape[1])
+        tm = self._law_kernel(float(t), XC[0], Y[0], REF[0], TR[0], P[0], cmd, xcd)
+        return KnownModelTerms.of(tm), self._model_of(XC[0], TR[0], P[0]), xcd
 
-    def derivative(self, t, xc, y, r, truth=None) -> np.ndarray:
-        return self.terms(t, xc, y, r, truth)[2].copy()
+    def model(self, t, xc, y, r, truth):
+        """(a_c [1/kg], J_c (3, 3), d_f_c (3,), d_tau_c (3,)): the model the law uses."""
+        if self.needs_truth:
+            self._check_truth(truth)
+        XC = np.ascontiguousarray(xc, dtype=float)
+        return self._model_of(XC, truth_row(truth), self.params())
 
-    def output(self, t, xc, y, r, truth=None):
-        from uam_pin.types import Command
-
-        return Command(u=float(xc[0]), tau_frd=self.terms(t, xc, y, r, truth)[0].tau.copy())
-
-    def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
-        """Clip u at its floor after a step (projection overshoot of RK4)."""
-        if self.projection and xc[0] < self.u_min:
-            xc = xc.copy()
-            xc[0] = self.u_min
-        return xc
+    def _model_of(self, xc, tr, p):
+        a_c, J_c, d_f_c, d_tau_c = self._model_kernel(xc, tr, p)
+        return float(a_c), np.array(J_c).reshape(3, 3), np.array(d_f_c), np.array(d_tau_c)
 
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
-        return {"u": np.array(xc[0]), "proj_u_time": np.array(xc[1])}
-
-    def lyapunov(self, t, xc, y, r, truth) -> float:
-        """V of :func:`known_model_lyapunov` (non-increasing when the model is exact)."""
-        tm = self.terms(t, xc, y, r, truth if self.needs_truth else None)[0]
-        return known_model_lyapunov(tm, truth.J, self.gains)[0]
-
-
-def mass_and_thrust_rates(
-    lam, sigma2, R, RTs, a_hat, u, a_hat_min, a_hat_max, u_min, u_max, projection
-):
-    """Adaptive mass law and thrust state of ABSC and modified ABSC, projected.
-
-    ``a_hat_dot = -lambda u sigma2^T R e3`` (eq. 5.21 = 5.62, on the estimate) and the
-    thrust state ``w = a_hat u`` with ``w_dot = e3^T R^T s`` (eq. 5.15 = 5.64), each
-    kept in its interval by ``project_rate``. While the thrust sits at its ceiling
-    ``u_max`` the position error no longer tells the mass, so both rates pause
-    (conditional integration; never active near hover).
-
-    Returns:
-        (a_hat_dot, w_dot, a_projection_acted, u_projection_acted).
-    """
-    a_dot, act_a = project_rate(
-        a_hat, -lam * u * float(sigma2 @ R[:, 2]), a_hat_min, projection, a_hat_max
-    )
-    d_au, act_u = project_rate(a_hat * u, RTs[2], a_hat * u_min, projection, a_hat * u_max)
-    if act_u and u >= u_max:
-        a_dot, d_au = 0.0, 0.0
-    return a_dot, d_au, act_a, act_u
+        """u and proj_u_time of ``xc`` (n_xc,) or a history (N, n_xc) (same leading axes)."""
+        xc = np.asarray(xc, dtype=float)
+        return {"u": xc[..., 0].copy(), "proj_u_time": xc[..., 1].copy()}

@@ -59,6 +59,13 @@ control rate (forward-Euler stepping of the observer is stable for w dt < 1).
 
 State ``xc = [u, proj_u_time, v_hat (3), d_f_hat (3), omega_hat (3), d_tau_hat (3)]``
 (14,), u(0) = (1 - mass_error) m_nominal g, the rest 0 (the vehicle starts at rest).
+
+Kernels (issue 12): :func:`_law` (per vehicle, compiled: the law and the observer),
+batch :func:`evaluate`, :func:`project`, :func:`lyapunov` (``BATCH_LAW``); the ``DOBSC``
+object is their K = 1 view. Parameter row (``DOBSC.params``, (43,) float64): the
+baselines' head ``KM_*`` of ``backstepping_common`` (columns 0:20), then ``20 w_f``,
+``21 w_tau`` [rad/s], ``22 a_c`` [1/kg], ``23:32 J_c``, ``32:41 J_c^-1`` (row-major),
+``41 d_f_max`` [m/s^2], ``42 d_tau_max`` [N m].
 """
 
 from __future__ import annotations
@@ -68,19 +75,116 @@ import numpy as np
 from controllers.backstepping_common import (
     BASELINE_GAINS,
     GRAVITY,
+    KM_PROJECTION,
+    KM_SIZE,
     KnownModelController,
-    project_box,
+    known_model_lyapunov_of,
+    known_model_project,
+    known_model_step,
+    mat_vec,
+    project_box3,
+    rotation_of,
+    vec3,
 )
-from controllers.base import Controller
+from controllers.base import BatchLaw
 from uam_pin.errors import ConfigError
+from uam_pin.jit import njit
+from uam_pin.rotations import cross3
+from uam_pin.types import CMD_SIZE, STATE_OMEGA, STATE_V
 
-__all__ = ["DOBSC", "DEFAULT_GAINS"]
+__all__ = ["DOBSC", "DEFAULT_GAINS", "BATCH_LAW", "evaluate", "project", "lyapunov"]
 
 #: Table 5.1 gains of the law plus the observer bandwidths w_f, w_tau [rad/s].
 DEFAULT_GAINS: dict[str, object] = {**BASELINE_GAINS, "w_f": 10.0, "w_tau": 40.0}
 
+#: Parameter columns after the baselines' head (module docstring).
+P_W_F, P_W_TAU, P_A_C = KM_SIZE, KM_SIZE + 1, KM_SIZE + 2
+P_J_C, P_J_C_INV = KM_SIZE + 3, KM_SIZE + 12
+P_D_F_MAX, P_D_TAU_MAX, P_SIZE = KM_SIZE + 21, KM_SIZE + 22, KM_SIZE + 23
+#: Observer states (module docstring).
+XC_V_HAT, XC_D_F_HAT, XC_OMEGA_HAT, XC_D_TAU_HAT = 2, 5, 8, 11
 
-class DOBSC(KnownModelController, Controller):
+
+@njit(cache=True)
+def _model(xc, tr, p):
+    """(a_c, J_c (9-sequence), d_f_hat, d_tau_hat): the mis-known model and the observer."""
+    return p[P_A_C], p[P_J_C:P_J_C + 9], vec3(xc, XC_D_F_HAT), vec3(xc, XC_D_TAU_HAT)
+
+
+@njit(cache=True)
+def _law(t, xc, y, ref, tr, p, cmd, xcd):
+    """DOBSC at one vehicle: the law, then the ESO driven by its torque (module docstring)."""
+    a_c, J_c, d_f_hat, d_tau_hat = _model(xc, tr, p)
+    tm = known_model_step(xc, y, ref, p, a_c, J_c, d_f_hat, d_tau_hat, cmd, xcd)
+    tau = tm[13]
+    w_f, w_tau = p[P_W_F], p[P_W_TAU]
+    proj = p[KM_PROJECTION] != 0.0
+    R = rotation_of(y)
+    omega = vec3(y, STATE_OMEGA)
+    e_v = (y[STATE_V] - xc[XC_V_HAT], y[STATE_V + 1] - xc[XC_V_HAT + 1],
+           y[STATE_V + 2] - xc[XC_V_HAT + 2])
+    e_w = (omega[0] - xc[XC_OMEGA_HAT], omega[1] - xc[XC_OMEGA_HAT + 1],
+           omega[2] - xc[XC_OMEGA_HAT + 2])
+    au = a_c * xc[0]
+    g_e3 = (0.0, 0.0, GRAVITY)
+    Re3 = (R[2], R[5], R[8])
+    for i in range(3):  # v_hat_dot
+        xcd[XC_V_HAT + i] = g_e3[i] - au * Re3[i] + d_f_hat[i] + 2.0 * w_f * e_v[i]
+    w_f2 = w_f * w_f
+    d_f_dot, _ = project_box3(d_f_hat, (w_f2 * e_v[0], w_f2 * e_v[1], w_f2 * e_v[2]),
+                              p[P_D_F_MAX], proj)
+    gyro = cross3(omega, mat_vec(J_c, omega))
+    rhs = (-gyro[0] + tau[0] + d_tau_hat[0], -gyro[1] + tau[1] + d_tau_hat[1],
+           -gyro[2] + tau[2] + d_tau_hat[2])
+    w_hat_dot = mat_vec(p[P_J_C_INV:P_J_C_INV + 9], rhs)
+    J_e_w = mat_vec(J_c, e_w)
+    w_tau2 = w_tau * w_tau
+    d_tau_dot, _ = project_box3(d_tau_hat, (w_tau2 * J_e_w[0], w_tau2 * J_e_w[1],
+                                            w_tau2 * J_e_w[2]), p[P_D_TAU_MAX], proj)
+    for i in range(3):
+        xcd[XC_D_F_HAT + i] = d_f_dot[i]
+        xcd[XC_OMEGA_HAT + i] = w_hat_dot[i] + 2.0 * w_tau * e_w[i]
+        xcd[XC_D_TAU_HAT + i] = d_tau_dot[i]
+    return tm
+
+
+@njit(cache=True)
+def evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
+    """DOBSC over K vehicles: writes ``CMD`` (K, CMD_SIZE) and ``XCD`` (K, 14)."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            _law(t, XC[k], Y[k], REF[k], TR[k], P[k], CMD[k], XCD[k])
+
+
+@njit(cache=True)
+def project(t, XC, P, active):
+    """Clip u at its floor and the disturbance estimates into their boxes after a step."""
+    for k in range(XC.shape[0]):
+        if active[k]:
+            xc, p = XC[k], P[k]
+            known_model_project(xc, p)
+            if p[KM_PROJECTION] != 0.0:
+                bf, bt = p[P_D_F_MAX], p[P_D_TAU_MAX]
+                for i in range(3):
+                    xc[XC_D_F_HAT + i] = min(max(xc[XC_D_F_HAT + i], -bf), bf)
+                    xc[XC_D_TAU_HAT + i] = min(max(xc[XC_D_TAU_HAT + i], -bt), bt)
+
+
+@njit(cache=True)
+def lyapunov(t, XC, Y, REF, TR, P, V, active):
+    """V of ``known_model_law`` with the true J into ``V`` (K,) (not a proof of DOBSC: the
+    model is off; its observer errors are not in V)."""
+    cmd = np.empty(CMD_SIZE)
+    xcd = np.empty(XC.shape[1])
+    for k in range(XC.shape[0]):
+        if active[k]:
+            tm = _law(t, XC[k], Y[k], REF[k], TR[k], P[k], cmd, xcd)
+            V[k] = known_model_lyapunov_of(tm, TR[k], P[k])[0]
+
+
+BATCH_LAW = BatchLaw(evaluate, project, lyapunov)
+
+class DOBSC(KnownModelController):
     """Disturbance-observer backstepping with nominal parameters off by 15 % / 10 %.
 
     Args:
@@ -100,6 +204,9 @@ class DOBSC(KnownModelController, Controller):
     name = "dobsc"
     needs_truth = False
     n_extra = 12
+    BATCH_LAW = BATCH_LAW
+    _law_kernel = staticmethod(_law)
+    _model_kernel = staticmethod(_model)
 
     def __init__(
         self,
@@ -134,42 +241,17 @@ class DOBSC(KnownModelController, Controller):
         xc[0] = self.m_c * GRAVITY
         return xc
 
-    def model(self, t, xc, y, r, truth):
-        return self.a_c, self.J_c, xc[5:8], xc[11:14]
-
-    def extra_derivative(self, t, xc, y, r, tm, model) -> np.ndarray:
+    def _design_params(self) -> list[float]:
         g = self.gains
-        w_f, w_tau = g["w_f"], g["w_tau"]
-        v_hat, d_f_hat, omega_hat, d_tau_hat = xc[2:5], xc[5:8], xc[8:11], xc[11:14]
-        e_v = y.v - v_hat
-        e_w = y.omega - omega_hat
-        J_c = self.J_c
-        out = np.empty(12)
-        out[0:3] = (GRAVITY * np.array([0.0, 0.0, 1.0]) - self.a_c * float(xc[0]) * y.R[:, 2]
-                    + d_f_hat + 2.0 * w_f * e_v)
-        out[3:6] = project_box(d_f_hat, w_f * w_f * e_v, self.d_f_max, self.projection)[0]
-        out[6:9] = (self.J_c_inv @ (-np.cross(y.omega, J_c @ y.omega) + tm.tau + d_tau_hat)
-                    + 2.0 * w_tau * e_w)
-        out[9:12] = project_box(
-            d_tau_hat, w_tau * w_tau * (J_c @ e_w), self.d_tau_max, self.projection
-        )[0]
-        return out
-
-    def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
-        """Clip u at its floor and the disturbance estimates into their boxes after a step."""
-        xc = super().post_step(t, xc)
-        if self.projection:
-            xc = xc.copy()
-            xc[5:8] = np.clip(xc[5:8], -self.d_f_max, self.d_f_max)
-            xc[11:14] = np.clip(xc[11:14], -self.d_tau_max, self.d_tau_max)
-        return xc
+        return [g["w_f"], g["w_tau"], self.a_c, *self.J_c.reshape(9), *self.J_c_inv.reshape(9),
+                self.d_f_max, self.d_tau_max]
 
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
+        xc = np.asarray(xc, dtype=float)
         return {
-            "u": np.array(xc[0]),
-            "proj_u_time": np.array(xc[1]),
-            "d_f_hat": xc[5:8].copy(),
-            "d_tau_hat": xc[11:14].copy(),
-            "v_hat": xc[2:5].copy(),
-            "omega_hat": xc[8:11].copy(),
+            **super().estimates(xc),
+            "d_f_hat": xc[..., XC_D_F_HAT:XC_D_F_HAT + 3].copy(),
+            "d_tau_hat": xc[..., XC_D_TAU_HAT:XC_D_TAU_HAT + 3].copy(),
+            "v_hat": xc[..., XC_V_HAT:XC_V_HAT + 3].copy(),
+            "omega_hat": xc[..., XC_OMEGA_HAT:XC_OMEGA_HAT + 3].copy(),
         }

@@ -10,15 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from kernel_check import run_without_jit
 from random_reference import random_reference as _ref_at
 
-import controllers.backstepping_common as bc
+import controllers.absc as absc
 from controllers.absc import ABSC
 from controllers.regressors import Jv_from_J
 from sim.nominal_plant import simulate_nominal
 from sim.references import Figure8
 from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
+from uam_pin.jit import JIT_ENABLED
 from uam_pin.types import Truth, VehicleState
 
 M = 1.9  # thesis UAM total mass [kg]
@@ -94,8 +96,15 @@ def test_exact_omega_d_dot_is_the_time_derivative_of_omega_d(seed):
     np.testing.assert_allclose(exact, fd, rtol=1e-5, atol=1e-6)
 
 
-def test_printed_yaw_sign_and_torque_order_break_the_identity(monkeypatch):
-    """Printed eq. 5.38 ('+ (s_phi/c_theta) omega_d2') and 5.41 ('R^T S^T(e3) z3') are wrong."""
+def test_printed_yaw_sign_and_torque_order_break_the_identity(monkeypatch, request):
+    """Printed eq. 5.38 ('+ (s_phi/c_theta) omega_d2') and 5.41 ('R^T S^T(e3) z3') are wrong.
+
+    The printed formulas are patched into the law's helpers; a compiled kernel freezes
+    its helpers, so this runs on the plain-Python kernels (``UAM_NO_JIT=1``, subprocess).
+    """
+    if JIT_ENABLED:
+        run_without_jit(request.node.nodeid)
+        return
     rng = np.random.default_rng(3)
     c = ABSC(M, J_NOM)
     y = VehicleState(p=rng.normal(0, 0.5, 3), v=rng.normal(0, 0.5, 3),
@@ -103,7 +112,6 @@ def test_printed_yaw_sign_and_torque_order_break_the_identity(monkeypatch):
     ref, xc, t = _ref_at(rng), _rand_xc(c, rng), 2.0
 
     def mismatch():
-        c._cache_key = None
         dV = _flow_dt(lambda *a: c.lyapunov(*a, TRUTH), c, t, xc, y, ref, TRUTH)
         lt = c.lyapunov_terms(t, xc, y, ref(t), TRUTH)
         return abs(dV - (-lt["diss"] + lt["rise"])), abs(dV)
@@ -111,16 +119,16 @@ def test_printed_yaw_sign_and_torque_order_break_the_identity(monkeypatch):
     err, scale = mismatch()
     assert err < 1e-5 * scale + 1e-7
     with monkeypatch.context() as mp:
-        mp.setattr(bc, "omega_d_yaw", lambda m, target, wd2: (target + m[1] * wd2) / m[2])
+        mp.setattr(absc, "omega_d_yaw", lambda m, target, wd2: (target + m[1] * wd2) / m[2])
         bad, _ = mismatch()
     assert bad > 1e3 * err + 1e-3
 
-    def printed_cross(R, a_hat, u, z3):
+    def printed_cross(R, au, z3):  # R: row-major 9-tuple, as the law passes it
         S_e3 = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
-        return a_hat * u * (R.T @ (S_e3.T @ z3))
+        return tuple(au * (np.reshape(R, (3, 3)).T @ (S_e3.T @ np.asarray(z3))))
 
     with monkeypatch.context() as mp:
-        mp.setattr(bc, "cross_term_z3", printed_cross)
+        mp.setattr(absc, "cross_term_z3", printed_cross)
         bad, _ = mismatch()
     assert bad > 1e3 * err + 1e-3
 
