@@ -231,12 +231,14 @@ class AdaptiveBackstepping(KernelController):
     def params(self) -> np.ndarray:
         """The parameter row: the ``AB_*`` head (module docstring), then the variant's columns."""
         g = self.gains
-        head = [g["k1"], g["k2"], g["k3"], g["k_df"], g["lambda"], g["k_dtau"], g["k_psi1"],
-                *np.broadcast_to(g["k4"], 3), *np.broadcast_to(g["Gamma"], 6), self.k_bar,
-                float(self.projection), self.a_hat_min, self.a_hat_max, self.u_min, self.u_max,
-                self.d_f_max, self.d_tau_max, *self.J_v_lo, *self.J_v_hi, self.m_nominal,
-                *self.J_nominal.reshape(9)]
-        return np.array(head + list(self._variant_params()), dtype=float)
+        return np.concatenate((
+            [g["k1"], g["k2"], g["k3"], g["k_df"], g["lambda"], g["k_dtau"], g["k_psi1"]],
+            np.reshape(g["k4"], 3), np.reshape(g["Gamma"], 6),
+            [self.k_bar, float(self.projection), self.a_hat_min, self.a_hat_max, self.u_min,
+             self.u_max, self.d_f_max, self.d_tau_max],
+            self.J_v_lo, self.J_v_hi, [self.m_nominal], self.J_nominal.reshape(9),
+            self._variant_params(),
+        )).astype(float)
 
     def _variant_params(self) -> list[float]:
         return []

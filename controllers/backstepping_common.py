@@ -675,10 +675,11 @@ class KnownModelController(KernelController):
     def params(self) -> np.ndarray:
         """The parameter row: the ``KM_*`` head, then the design's columns (module docstring)."""
         g = self.gains
-        head = [g["k1"], g["k2"], g["k3"], *np.broadcast_to(g["k4"], 3), g["k_psi1"],
-                g["gamma4"], self.u_min, float(self.projection), self.m_nominal,
-                *self.J_nominal.reshape(9)]
-        return np.array(head + list(self._design_params()), dtype=float)
+        return np.concatenate((
+            [g["k1"], g["k2"], g["k3"]], np.reshape(g["k4"], 3),
+            [g["k_psi1"], g["gamma4"], self.u_min, float(self.projection), self.m_nominal],
+            self.J_nominal.reshape(9), self._design_params(),
+        )).astype(float)
 
     def _design_params(self) -> list[float]:
         return []
