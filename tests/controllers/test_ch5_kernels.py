@@ -14,6 +14,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+from importlib import import_module
 
 import numpy as np
 import pytest
@@ -70,6 +71,15 @@ def test_batch_of_five_gain_sets_equals_five_single_calls(case):
         np.testing.assert_array_equal(np.r_[cmd.u, cmd.tau_frd], batch["CMD"][k])
         np.testing.assert_array_equal(c.post_step(t, xc), batch["XP"][k])
         assert c.lyapunov(t, xc, y, r, truth) == batch["V"][k]
+
+
+@pytest.mark.parametrize("case", CASES)
+def test_parameter_row_has_the_documented_size(case):
+    """The layout constants (``P_SIZE``) of each module match what ``params()`` packs."""
+    module = import_module(CH5_CASES[case][0])
+    _, ctls = ch5_batch(case, 1, 400)
+    assert ctls[0].params().shape == (module.P_SIZE,)
+    assert ctls[0].batch_law() is module.BATCH_LAW
 
 
 @pytest.mark.parametrize("case", CASES)
