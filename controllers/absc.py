@@ -111,8 +111,6 @@ from controllers.adaptive_backstepping import (
 from controllers.backstepping_common import (
     cross_term_z3,
     mass_and_thrust_rates,
-    mat_t_vec,
-    mat_vec,
     nominal_rates,
     omega_d_dot_absc,
     omega_d_position,
@@ -120,7 +118,6 @@ from controllers.backstepping_common import (
     position_terms,
     project_box3,
     rotation_of,
-    vec3,
     yaw_row,
 )
 from controllers.base import BatchLaw
@@ -128,7 +125,7 @@ from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
 from controllers.regressors import regressor_entries, regressor_times
 from uam_pin.jit import njit
-from uam_pin.rotations import dot3, wrap
+from uam_pin.rotations import dot3, mat_t_vec, mat_vec, sub3, vec3, wrap
 from uam_pin.types import (
     CMD_SIZE,
     REF_PSI,
@@ -188,7 +185,7 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     z_psi = wrap(y[STATE_ETA + 2] - ref[REF_PSI])
     omega_d = (wd1, wd2, omega_d_yaw(m, -p[AB_K_PSI1] * z_psi + ref[REF_PSI_DOT], wd2))  # 5.38
     omega_d_dot = vec3(xc, XC_FILTER + 3)  # filtered numerical derivative (Remark 3)
-    z4 = (omega[0] - omega_d[0], omega[1] - omega_d[1], omega[2] - omega_d[2])
+    z4 = sub3(omega, omega_d)
     Y = regressor_entries(omega, omega_d_dot)
     YJ = regressor_times(Y, xc[XC_J_V:XC_J_V + 6])
     cz = cross_term_z3(R, au, z3)
@@ -261,7 +258,7 @@ def _lyapunov_terms(t, xc, y, ref, tr, p, cmd, xcd):
     au_t = -a_tilde * u
     delta = (au_t * R[2] + d_f_tilde[0], au_t * R[5] + d_f_tilde[1], au_t * R[8] + d_f_tilde[2])
     exact = _omega_d_dot_model(y, ref, p, tm, delta)
-    e = (omega_d_dot[0] - exact[0], omega_d_dot[1] - exact[1], omega_d_dot[2] - exact[2])
+    e = sub3(omega_d_dot, exact)
     rise = gam * dot3(z4, mat_vec(J, e))
     return V, diss, exact, rise, tm
 

@@ -150,14 +150,11 @@ from controllers.adaptive_backstepping import (
 )
 from controllers.backstepping_common import (
     mass_and_thrust_rates,
-    mat_t_vec,
-    mat_vec,
     nominal_rates,
     omega_d_dot_modified,
     position_terms,
     project_box3,
     rotation_of,
-    vec3,
     yaw_row,
 )
 from controllers.base import BatchLaw
@@ -165,7 +162,7 @@ from controllers.gains import resolve_gains
 from controllers.regressors import regressor_entries, regressor_times
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
-from uam_pin.rotations import dot3, wrap
+from uam_pin.rotations import dot3, mat_t_vec, mat_vec, sub3, vec3, wrap
 from uam_pin.types import (
     CMD_SIZE,
     REF_PSI,
@@ -255,7 +252,7 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
         k_bar, k_psi1, p[P_K_PSI2], ref[REF_PSI_DDOT], D_psi,
     )  # eqs. 5.66-5.68, 5.75
     omega_d = vec3(xc, XC_OMEGA_D)
-    z4 = (omega[0] - omega_d[0], omega[1] - omega_d[1], omega[2] - omega_d[2])
+    z4 = sub3(omega, omega_d)
     Y = regressor_entries(omega, omega_d_dot)
     YJ = regressor_times(Y, xc[XC_J_V:XC_J_V + 6])
     for i in range(3):  # eq. 5.83
@@ -302,8 +299,7 @@ def _v4b_rate(tm, diss_4b, omega_dot):
     au = tm[14] * tm[15]
     c = (au * z_omega[1] + z_psi2 * m[0], au * -z_omega[0] + z_psi2 * m[1],
          au * 0.0 + z_psi2 * m[2])  # S(e3)^T z_omega a_hat u + z_psi2 m
-    e = (omega_dot[0] - omega_d_dot[0], omega_dot[1] - omega_d_dot[1],
-         omega_dot[2] - omega_d_dot[2])
+    e = sub3(omega_dot, omega_d_dot)
     return -diss_4b + dot3(c, e)
 
 

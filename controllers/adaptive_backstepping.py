@@ -38,6 +38,7 @@ from controllers.base import KernelController
 from controllers.regressors import J_from_Jv, Jv_from_J, jv_of_matrix_row, regressor_t_times
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
+from uam_pin.rotations import sub3, vec3
 from uam_pin.types import CMD_SIZE, TRUTH_D_F, TRUTH_D_TAU, TRUTH_J, TRUTH_M
 
 __all__ = ["AdaptiveBackstepping", "a_hat_u", "inertia_and_torque_rates", "project_estimates",
@@ -138,10 +139,8 @@ def estimation_energy(xc, tr, p, a_hat):
     (tildes: truth row minus estimate; a_tilde with the projected a_hat).
     """
     a_tilde = 1.0 / tr[TRUTH_M] - a_hat
-    d_f_tilde = (tr[TRUTH_D_F] - xc[XC_D_F], tr[TRUTH_D_F + 1] - xc[XC_D_F + 1],
-                 tr[TRUTH_D_F + 2] - xc[XC_D_F + 2])
-    d_tau_tilde = (tr[TRUTH_D_TAU] - xc[XC_D_TAU], tr[TRUTH_D_TAU + 1] - xc[XC_D_TAU + 1],
-                   tr[TRUTH_D_TAU + 2] - xc[XC_D_TAU + 2])
+    d_f_tilde = sub3(vec3(tr, TRUTH_D_F), vec3(xc, XC_D_F))
+    d_tau_tilde = sub3(vec3(tr, TRUTH_D_TAU), vec3(xc, XC_D_TAU))
     J_v = jv_of_matrix_row(tr[TRUTH_J:TRUTH_J + 9])
     E_J = 0.0
     for i in range(6):

@@ -56,11 +56,11 @@ from controllers.backstepping_common import (
     known_model_lyapunov_of,
     known_model_project,
     known_model_step,
-    vec3,
 )
 from controllers.base import BatchLaw
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
+from uam_pin.rotations import vec3
 from uam_pin.types import CMD_SIZE, TRUTH_D_F, TRUTH_D_TAU, TRUTH_J, TRUTH_M
 
 __all__ = ["AKBSC", "BATCH_LAW", "evaluate", "project", "lyapunov"]

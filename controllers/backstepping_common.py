@@ -57,7 +57,7 @@ import numpy as np
 
 from controllers.base import KernelController
 from uam_pin.jit import njit
-from uam_pin.rotations import cross3, dot3, wrap
+from uam_pin.rotations import cross3, dot3, mat_t_vec, mat_vec, sub3, vec3, wrap
 from uam_pin.types import (
     REF_A,
     REF_J,
@@ -88,9 +88,6 @@ __all__ = [
     "KnownModelController",
     "backstepping_constants",
     "rotation_of",
-    "vec3",
-    "mat_vec",
-    "mat_t_vec",
     "position_terms",
     "nominal_rates",
     "omega_d_position",
@@ -177,7 +174,7 @@ class PositionTerms(NamedTuple):
 
 
 # ---------------------------------------------------------------------------------
-# Rows, tuples and rotations
+# Rows (the 3-tuple algebra is uam_pin.rotations': vec3, mat_vec, mat_t_vec, ...)
 
 
 @njit(cache=True)
@@ -186,28 +183,6 @@ def rotation_of(y):
     i = STATE_R
     return (y[i], y[i + 1], y[i + 2], y[i + 3], y[i + 4], y[i + 5], y[i + 6], y[i + 7],
             y[i + 8])
-
-
-@njit(cache=True)
-def vec3(row, i):
-    """``(row[i], row[i + 1], row[i + 2])``."""
-    return (row[i], row[i + 1], row[i + 2])
-
-
-@njit(cache=True)
-def mat_vec(R, x):
-    """``R x`` of a row-major 9-sequence and a 3-sequence (tuple, index-order sums)."""
-    return (R[0] * x[0] + R[1] * x[1] + R[2] * x[2],
-            R[3] * x[0] + R[4] * x[1] + R[5] * x[2],
-            R[6] * x[0] + R[7] * x[1] + R[8] * x[2])
-
-
-@njit(cache=True)
-def mat_t_vec(R, x):
-    """``R^T x`` of a row-major 9-sequence and a 3-sequence (tuple, index-order sums)."""
-    return (R[0] * x[0] + R[3] * x[1] + R[6] * x[2],
-            R[1] * x[0] + R[4] * x[1] + R[7] * x[2],
-            R[2] * x[0] + R[5] * x[1] + R[8] * x[2])
 
 
 # ---------------------------------------------------------------------------------
@@ -584,7 +559,7 @@ def known_model_law(y, ref, u, a_c, J_c, d_f_c, d_tau_c, k1, k2, k3, k4, k_psi1,
     s_bar = nominal_rates(z1, z2, z3, R, omega, au, d_au, (0.0, 0.0, 0.0), ref, k1, k2, k3, 0.0)
     omega_d_dot = omega_d_dot_absc(R, omega, phi, theta, au, d_au, s, s_bar, omega_d,
                                    ref[REF_PSI_DOT], ref[REF_PSI_DDOT], k_psi1)
-    z4 = (omega[0] - omega_d[0], omega[1] - omega_d[1], omega[2] - omega_d[2])
+    z4 = sub3(omega, omega_d)
     cz = cross_term_z3(R, au, z3)
     gyro = cross3(omega, mat_vec(J_c, omega))
     J_wdd = mat_vec(J_c, omega_d_dot)

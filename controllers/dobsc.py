@@ -81,15 +81,13 @@ from controllers.backstepping_common import (
     known_model_lyapunov_of,
     known_model_project,
     known_model_step,
-    mat_vec,
     project_box3,
     rotation_of,
-    vec3,
 )
 from controllers.base import BatchLaw
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
-from uam_pin.rotations import cross3
+from uam_pin.rotations import cross3, mat_vec, sub3, vec3
 from uam_pin.types import CMD_SIZE, STATE_OMEGA, STATE_V
 
 __all__ = ["DOBSC", "DEFAULT_GAINS", "BATCH_LAW", "evaluate", "project", "lyapunov"]
@@ -121,10 +119,8 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     proj = p[KM_PROJECTION] != 0.0
     R = rotation_of(y)
     omega = vec3(y, STATE_OMEGA)
-    e_v = (y[STATE_V] - xc[XC_V_HAT], y[STATE_V + 1] - xc[XC_V_HAT + 1],
-           y[STATE_V + 2] - xc[XC_V_HAT + 2])
-    e_w = (omega[0] - xc[XC_OMEGA_HAT], omega[1] - xc[XC_OMEGA_HAT + 1],
-           omega[2] - xc[XC_OMEGA_HAT + 2])
+    e_v = sub3(vec3(y, STATE_V), vec3(xc, XC_V_HAT))
+    e_w = sub3(omega, vec3(xc, XC_OMEGA_HAT))
     au = a_c * xc[0]
     g_e3 = (0.0, 0.0, GRAVITY)
     Re3 = (R[2], R[5], R[8])

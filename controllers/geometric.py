@@ -96,7 +96,7 @@ from controllers.base import BatchLaw, KernelController
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
-from uam_pin.rotations import cross3, dot3
+from uam_pin.rotations import add3, cross3, div3, dot3, mat_vec, neg3, scale3, sub3, vec3
 from uam_pin.types import (
     CMD_SIZE,
     CMD_TAU,
@@ -151,34 +151,7 @@ GEO_P_K_X, GEO_P_K_V, GEO_P_K_R, GEO_P_K_OMEGA, GEO_P_E_X_MAX = 11, 14, 17, 20, 
 GEO_P_MODEL, GEO_P_PROJECTION, GEO_P_SIZE = 26, 27, 28
 
 
-# --- 3-tuple helpers of the kernel (scalars and tuples only: nothing is allocated) ------
-@njit(cache=True)
-def _vec3(row, i):
-    """(row[i], row[i + 1], row[i + 2]) of a 1-D row."""
-    return (row[i], row[i + 1], row[i + 2])
-
-
-@njit(cache=True)
-def _add(a, b):
-    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
-
-
-@njit(cache=True)
-def _sub(a, b):
-    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
-
-
-@njit(cache=True)
-def _scale(c, a):
-    """c a for a scalar c."""
-    return (c * a[0], c * a[1], c * a[2])
-
-
-@njit(cache=True)
-def _neg(a):
-    return (-a[0], -a[1], -a[2])
-
-
+# --- the pieces of the law (scalars and 3-tuples only: nothing is allocated) ---------------
 @njit(cache=True)
 def _sat(e, e_max):
     """e_max tanh(e / e_max) and its first two derivatives in e (one component)."""
@@ -188,22 +161,16 @@ def _sat(e, e_max):
 
 
 @njit(cache=True)
-def _div(a, c):
-    """a / c for a scalar c (divided, not multiplied by 1/c)."""
-    return (a[0] / c, a[1] / c, a[2] / c)
-
-
-@njit(cache=True)
 def _unit_derivatives(n, n_dot, n_ddot):
     """u = n/|n| and its first two time derivatives, given those of n (3-tuples)."""
     norm = max(math.sqrt(dot3(n, n)), _EPS)
-    u = _div(n, norm)
+    u = div3(n, norm)
     u_n_dot = dot3(u, n_dot)
-    u_dot = _div(_sub(n_dot, _scale(u_n_dot, u)), norm)
-    u_ddot = _div(
-        _sub(
-            _sub(n_ddot, _scale(2.0 * u_n_dot, u_dot)),
-            _scale(dot3(u_dot, n_dot) + dot3(u, n_ddot), u),
+    u_dot = div3(sub3(n_dot, scale3(u_n_dot, u)), norm)
+    u_ddot = div3(
+        sub3(
+            sub3(n_ddot, scale3(2.0 * u_n_dot, u_dot)),
+            scale3(dot3(u_dot, n_dot) + dot3(u, n_ddot), u),
         ),
         norm,
     )
@@ -214,9 +181,9 @@ def _unit_derivatives(n, n_dot, n_ddot):
 def _cross_derivatives(a, a_dot, a_ddot, b, b_dot, b_ddot):
     """a x b and its first two time derivatives (product rule), 3-tuples."""
     c = cross3(a, b)
-    c_dot = _add(cross3(a_dot, b), cross3(a, b_dot))
-    c_ddot = _add(
-        _add(cross3(a_ddot, b), _scale(2.0, cross3(a_dot, b_dot))), cross3(a, b_ddot)
+    c_dot = add3(cross3(a_dot, b), cross3(a, b_dot))
+    c_ddot = add3(
+        add3(cross3(a_ddot, b), scale3(2.0, cross3(a_dot, b_dot))), cross3(a, b_ddot)
     )
     return c, c_dot, c_ddot
 
@@ -283,22 +250,22 @@ def _law(y, ref, prm, cmd):
         The fields of ``GeometricTerms`` in order, as scalars and 3-tuples; R_d and
         R_d_dot as the 3-tuples of their columns (b1_d, b2_d, b3_d).
     """
-    p, v, Om = _vec3(y, STATE_P), _vec3(y, STATE_V), _vec3(y, STATE_OMEGA)
-    R0, R1, R2 = _vec3(y, STATE_R), _vec3(y, STATE_R + 3), _vec3(y, STATE_R + 6)  # rows
+    p, v, Om = vec3(y, STATE_P), vec3(y, STATE_V), vec3(y, STATE_OMEGA)
+    R0, R1, R2 = vec3(y, STATE_R), vec3(y, STATE_R + 3), vec3(y, STATE_R + 6)  # rows
     Rc0, Rc1, Rc2 = (R0[0], R1[0], R2[0]), (R0[1], R1[1], R2[1]), (R0[2], R1[2], R2[2])
-    p_d, v_d, a_d = _vec3(ref, REF_P), _vec3(ref, REF_V), _vec3(ref, REF_A)
-    j_d, s_d = _vec3(ref, REF_J), _vec3(ref, REF_S)
+    p_d, v_d, a_d = vec3(ref, REF_P), vec3(ref, REF_V), vec3(ref, REF_A)
+    j_d, s_d = vec3(ref, REF_J), vec3(ref, REF_S)
     psi_d, psi_d_dot, psi_d_ddot = ref[REF_PSI], ref[REF_PSI_DOT], ref[REF_PSI_DDOT]
     m, g = prm[GEO_P_M], prm[GEO_P_G]
-    J0, J1, J2 = _vec3(prm, GEO_P_J), _vec3(prm, GEO_P_J + 3), _vec3(prm, GEO_P_J + 6)
-    k_x, k_v = _vec3(prm, GEO_P_K_X), _vec3(prm, GEO_P_K_V)
-    k_R, k_W = _vec3(prm, GEO_P_K_R), _vec3(prm, GEO_P_K_OMEGA)
-    e_max = _vec3(prm, GEO_P_E_X_MAX)
+    J = prm[GEO_P_J : GEO_P_J + 9]  # row-major
+    k_x, k_v = vec3(prm, GEO_P_K_X), vec3(prm, GEO_P_K_V)
+    k_R, k_W = vec3(prm, GEO_P_K_R), vec3(prm, GEO_P_K_OMEGA)
+    e_max = vec3(prm, GEO_P_E_X_MAX)
     model_derivatives = prm[GEO_P_MODEL] != 0.0
     projection = prm[GEO_P_PROJECTION] != 0.0
 
-    e_x = _sub(p, p_d)
-    e_v = _sub(v, v_d)
+    e_x = sub3(p, p_d)
+    e_v = sub3(v, v_d)
     # smooth componentwise saturation of the position error, and its derivatives
     sat0, sat1, sat2 = _sat(e_x[0], e_max[0]), _sat(e_x[1], e_max[1]), _sat(e_x[2], e_max[2])
     s = (sat0[0], sat1[0], sat2[0])
@@ -316,19 +283,19 @@ def _law(y, ref, prm, cmd):
 
     # vehicle acceleration and jerk needed by A_dot, A_ddot
     Om_e3 = cross3(Om, (0.0, 0.0, 1.0))
-    Re3_dot = (dot3(R0, Om_e3), dot3(R1, Om_e3), dot3(R2, Om_e3))  # R hat(Omega) e3
+    Re3_dot = mat_vec(y[STATE_R : STATE_R + 9], Om_e3)  # R hat(Omega) e3
     if model_derivatives:
         f_m = f / m
         acc = (0.0 - f_m * Re3[0], 0.0 - f_m * Re3[1], g - f_m * Re3[2])  # g e3 - f/m R e3
-        e_a = _sub(acc, a_d)
+        e_a = sub3(acc, a_d)
         A_dot = (
             -k_x[0] * ds[0] * e_v[0] - k_v[0] * e_a[0] + m * j_d[0],
             -k_x[1] * ds[1] * e_v[1] - k_v[1] * e_a[1] + m * j_d[1],
             -k_x[2] * ds[2] * e_v[2] - k_v[2] * e_a[2] + m * j_d[2],
         )
         f_dot = -dot3(A_dot, Re3) - dot3(A, Re3_dot)
-        jerk = _sub(_scale(-(f_dot / m), Re3), _scale(f_m, Re3_dot))
-        e_j = _sub(jerk, j_d)
+        jerk = sub3(scale3(-(f_dot / m), Re3), scale3(f_m, Re3_dot))
+        e_j = sub3(jerk, j_d)
     else:  # the common approximation: the vehicle follows the commanded acceleration
         e_a = (0.0, 0.0, 0.0)
         e_j = (0.0, 0.0, 0.0)
@@ -344,22 +311,22 @@ def _law(y, ref, prm, cmd):
     )
 
     # desired frame and its first two derivatives
-    b3, b3_dot, b3_ddot = _unit_derivatives(_neg(A), _neg(A_dot), _neg(A_ddot))
+    b3, b3_dot, b3_ddot = _unit_derivatives(neg3(A), neg3(A_dot), neg3(A_ddot))
     cp, sp = math.cos(psi_d), math.sin(psi_d)
     c1 = (cp, sp, 0.0)  # heading direction b1_c
     c2 = (-sp, cp, 0.0)  # its horizontal normal b2_c
     w2 = psi_d_dot * psi_d_dot
     if projection:  # Lee et al.: b2 = b3 x b1c, b1 = b2 x b3
-        u, u_dot, u_ddot = c1, _scale(psi_d_dot, c2), _sub(_scale(psi_d_ddot, c2), _scale(w2, c1))
+        u, u_dot, u_ddot = c1, scale3(psi_d_dot, c2), sub3(scale3(psi_d_ddot, c2), scale3(w2, c1))
         sign = 1.0
     else:  # ZYX-consistent: b1 = b2c x b3 lies in the vertical plane of heading psi
-        u, u_dot = c2, _scale(-psi_d_dot, c1)
-        u_ddot = _sub(_scale(-psi_d_ddot, c1), _scale(w2, c2))
+        u, u_dot = c2, scale3(-psi_d_dot, c1)
+        u_ddot = sub3(scale3(-psi_d_ddot, c1), scale3(w2, c2))
         sign = -1.0
     # C = b3 x u (projection) or u x b3 (euler), normalised to b2 or b1 respectively
     C, C_dot, C_ddot = _cross_derivatives(b3, b3_dot, b3_ddot, u, u_dot, u_ddot)
     bA, bA_dot, bA_ddot = _unit_derivatives(
-        _scale(sign, C), _scale(sign, C_dot), _scale(sign, C_ddot)
+        scale3(sign, C), scale3(sign, C_dot), scale3(sign, C_ddot)
     )
     if projection:  # bA = b2; b1 = b2 x b3
         b2, b2_dot, b2_ddot = bA, bA_dot, bA_ddot
@@ -374,11 +341,11 @@ def _law(y, ref, prm, cmd):
     # attitude errors and torque
     Psi, e_R = _attitude_error(Rc0, Rc1, Rc2, b1, b2, b3)
     Om_d_body = _AtB_x(Rc0, Rc1, Rc2, b1, b2, b3, Omega_d)  # R^T R_d Omega_d
-    e_Om = _sub(Om, Om_d_body)
-    J_Om = (dot3(J0, Om), dot3(J1, Om), dot3(J2, Om))
+    e_Om = sub3(Om, Om_d_body)
+    J_Om = mat_vec(J, Om)
     gyro = cross3(Om, J_Om)
-    z = _sub(cross3(Om, Om_d_body), _AtB_x(Rc0, Rc1, Rc2, b1, b2, b3, Omega_dot_d))
-    J_z = (dot3(J0, z), dot3(J1, z), dot3(J2, z))
+    z = sub3(cross3(Om, Om_d_body), _AtB_x(Rc0, Rc1, Rc2, b1, b2, b3, Omega_dot_d))
+    J_z = mat_vec(J, z)
     M = (
         -k_R[0] * e_R[0] - k_W[0] * e_Om[0] + gyro[0] - J_z[0],
         -k_R[1] * e_R[1] - k_W[1] * e_Om[1] + gyro[1] - J_z[1],

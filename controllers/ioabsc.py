@@ -178,7 +178,7 @@ from controllers.observer_differentiator import ObserverDifferentiator, observer
 from controllers.regressors import J_from_Jv, Jv_from_J
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
-from uam_pin.rotations import dot3, wrap
+from uam_pin.rotations import dot3, sub3, vec3, wrap
 from uam_pin.types import (
     CMD_SIZE,
     CMD_TAU,
@@ -344,10 +344,8 @@ def _outer_errors(y, ref, p):
     """(z1, s1, ds1, e_v, z2), 3-tuples: z1 = p - p_d (4.5), s1 its saturation (z1 when
     off), e_v = v - v_d, z2 = e_v + k1 s1 (4.7)."""
     k1, c = p[P_K1], p[P_Z1_MAX]
-    z1 = (y[STATE_P] - ref[REF_P], y[STATE_P + 1] - ref[REF_P + 1],
-          y[STATE_P + 2] - ref[REF_P + 2])
-    e_v = (y[STATE_V] - ref[REF_V], y[STATE_V + 1] - ref[REF_V + 1],
-           y[STATE_V + 2] - ref[REF_V + 2])
+    z1 = sub3(vec3(y, STATE_P), vec3(ref, REF_P))
+    e_v = sub3(vec3(y, STATE_V), vec3(ref, REF_V))
     s0, d0 = _sat(z1[0], c)
     s1_, d1 = _sat(z1[1], c)
     s2, d2 = _sat(z1[2], c)
@@ -591,8 +589,7 @@ def _project(t, XC, P, active):
 def _lyapunov_outer(xc, y, ref, tr, p):
     """V_2 of eq. 4.11 (saturated form with z1_max) with the true a and d_f."""
     z1, _, _, _, z2 = _outer_errors(y, ref, p)
-    d_f_tilde = (tr[TRUTH_D_F] - xc[XC_DF], tr[TRUTH_D_F + 1] - xc[XC_DF + 1],
-                 tr[TRUTH_D_F + 2] - xc[XC_DF + 2])
+    d_f_tilde = sub3(vec3(tr, TRUTH_D_F), vec3(xc, XC_DF))
     a_tilde = 1.0 / tr[TRUTH_M] - xc[XC_A]
     w = 0.5 / p[P_K_DF]
     e_d = 0.0

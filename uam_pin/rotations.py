@@ -8,7 +8,11 @@ Two kinds of helpers live here, one implementation each:
 - scalar kernels compiled with numba (``uam_pin.jit.njit``), on 3-sequences
   (tuples or arrays) and scalars, written with ``math.*`` and explicit products so
   that the compiled and the Python code (``UAM_NO_JIT=1``) agree bitwise:
-  :func:`cross3`, :func:`dot3`, :func:`wrap`, :func:`euler_zyx`;
+  :func:`cross3`, :func:`dot3`, :func:`wrap`, :func:`euler_zyx`, and the 3-tuple
+  algebra of the control laws (results are tuples, so nothing is allocated):
+  :func:`vec3` (three entries of a row), :func:`add3`, :func:`sub3`, :func:`neg3`,
+  :func:`scale3`, :func:`div3`, and :func:`mat_vec` / :func:`mat_t_vec` (a (3, 3)
+  matrix given row-major as a 9-sequence, e.g. R_b^n of a state row);
 - NumPy helpers on arrays: :func:`skew`, :func:`vee`, :func:`cross`,
   :func:`wrap_angle`, :func:`wrap_angles`, :func:`R_from_euler_zyx` (eq. 2.2) and
   its inverse :func:`euler_zyx_from_R`.
@@ -31,6 +35,14 @@ __all__ = [
     "GIMBAL_MARGIN_RAD",
     "cross3",
     "dot3",
+    "vec3",
+    "add3",
+    "sub3",
+    "neg3",
+    "scale3",
+    "div3",
+    "mat_vec",
+    "mat_t_vec",
     "wrap",
     "wrap_angle",
     "wrap_angles",
@@ -60,6 +72,58 @@ def cross3(a, b):
 def dot3(a, b):
     """a . b of two 3-sequences, summed in index order."""
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def vec3(row, i):
+    """``(row[i], row[i + 1], row[i + 2])``: three consecutive entries of a 1-D row."""
+    return (row[i], row[i + 1], row[i + 2])
+
+
+@njit(cache=True)
+def add3(a, b):
+    """a + b of two 3-sequences, as a tuple."""
+    return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
+
+
+@njit(cache=True)
+def sub3(a, b):
+    """a - b of two 3-sequences, as a tuple."""
+    return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
+
+
+@njit(cache=True)
+def neg3(a):
+    """-a of a 3-sequence, as a tuple."""
+    return (-a[0], -a[1], -a[2])
+
+
+@njit(cache=True)
+def scale3(c, a):
+    """c a of a scalar c and a 3-sequence, as a tuple."""
+    return (c * a[0], c * a[1], c * a[2])
+
+
+@njit(cache=True)
+def div3(a, c):
+    """a / c of a 3-sequence and a scalar c (divided, not multiplied by 1/c), as a tuple."""
+    return (a[0] / c, a[1] / c, a[2] / c)
+
+
+@njit(cache=True)
+def mat_vec(M, x):
+    """M x of a (3, 3) M given row-major as a 9-sequence and a 3-sequence (index-order sums)."""
+    return (M[0] * x[0] + M[1] * x[1] + M[2] * x[2],
+            M[3] * x[0] + M[4] * x[1] + M[5] * x[2],
+            M[6] * x[0] + M[7] * x[1] + M[8] * x[2])
+
+
+@njit(cache=True)
+def mat_t_vec(M, x):
+    """M^T x of a (3, 3) M given row-major as a 9-sequence and a 3-sequence (index-order sums)."""
+    return (M[0] * x[0] + M[3] * x[1] + M[6] * x[2],
+            M[1] * x[0] + M[4] * x[1] + M[7] * x[2],
+            M[2] * x[0] + M[5] * x[1] + M[8] * x[2])
 
 
 @njit(cache=True)
