@@ -1,38 +1,16 @@
-"""Helpers for the tests of compiled kernels (not a test module).
+"""Seeded batch inputs of the Ch. 5 designs, for the tests of their kernels (not a test module).
 
-- ``run_without_jit(nodeid)`` runs one pytest node in a subprocess with ``UAM_NO_JIT=1``:
-  the plain-Python kernels there look their helpers up at call time, so a test can
-  patch a helper (e.g. a printed formula of the thesis) into the law. Compiled kernels
-  freeze the helpers they call when they are compiled.
-- ``ch5_batch(case, K, seed)`` builds seeded batch inputs of one Ch. 5 design (K
-  vehicles, each with its own gains and options, hence its own parameter row), and
-  ``run_batch_law(case, inputs)`` runs its three kernels on them. Run as a script
-  (``python kernel_check.py IN.npz OUT.npz``) it does the latter for every case in IN,
-  which is how the tests compare the compiled kernels with the plain-Python ones.
+``ch5_batch(case, K, seed)`` builds seeded batch inputs of one Ch. 5 design (K vehicles,
+each with its own gains and options, hence its own parameter row), and
+``run_batch_law(case, inputs)`` runs its three kernels on them (in process, or in the
+compiled and plain-Python subprocesses of ``kernel_subprocess``).
 """
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from importlib import import_module
-from pathlib import Path
 
 import numpy as np
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def run_without_jit(nodeid: str, timeout_s: float = 600.0) -> None:
-    """Run the pytest node ``nodeid`` (relative to the project root) with ``UAM_NO_JIT=1``."""
-    env = {**os.environ, "UAM_NO_JIT": "1"}
-    res = subprocess.run(
-        [sys.executable, "-m", "pytest", "-q", "-p", "no:cacheprovider", nodeid],
-        cwd=ROOT, env=env, capture_output=True, text=True, timeout=timeout_s,
-    )
-    assert res.returncode == 0, f"{nodeid} under UAM_NO_JIT=1:\n{res.stdout}\n{res.stderr}"
-
 
 M_NOM = 1.8
 J_NOM = np.diag([0.03, 0.031, 0.05])
@@ -164,20 +142,3 @@ def run_batch_law(case: str, inputs: dict[str, np.ndarray]) -> dict[str, np.ndar
     law.project(t, XP, P, active)
     law.lyapunov(t, XC, Y, REF, TR, P, V, active)
     return {"CMD": CMD, "XCD": XCD, "XP": XP, "V": V}
-
-
-def main(path_in: str, path_out: str) -> None:
-    from uam_pin.jit import JIT_ENABLED
-
-    data = np.load(path_in)
-    cases = sorted({k.split("/")[0] for k in data.files if "/" in k})
-    out = {"jit_enabled": np.array(JIT_ENABLED)}
-    for case in cases:
-        inputs = {k.split("/")[1]: data[k] for k in data.files if k.startswith(case + "/")}
-        for k, v in run_batch_law(case, inputs).items():
-            out[f"{case}/{k}"] = v
-    np.savez(path_out, **out)
-
-
-if __name__ == "__main__":
-    main(sys.argv[1], sys.argv[2])

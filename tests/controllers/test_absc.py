@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from kernel_check import run_without_jit
+from kernel_subprocess import run_without_jit
 from random_reference import random_reference as _ref_at
 
 import controllers.absc as absc

@@ -11,43 +11,47 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 from importlib import import_module
 
 import numpy as np
 import pytest
 from kernel_check import CH5_CASES, ch5_batch, run_batch_law
+from kernel_subprocess import assert_compiled_equals_python
 
-from uam_pin.jit import JIT_ENABLED
 from uam_pin.types import reference_from_row, state_from_row, truth_from_row
 
 CASES = sorted(CH5_CASES)
 
 
-@pytest.mark.skipif(not JIT_ENABLED, reason="compares the compiled kernels with plain Python")
-def test_compiled_kernels_equal_plain_python_bitwise(tmp_path):
+_SCRIPT = """
+from kernel_check import run_batch_law
+cases = sorted({k.split("/")[0] for k in INPUTS})
+dump(**{f"{case}/{key}": value for case in cases
+        for key, value in run_batch_law(case, {k.split("/")[1]: v for k, v in INPUTS.items()
+                                                if k.startswith(case + "/")}).items()})
+"""
+
+
+def test_compiled_kernels_equal_plain_python_bitwise():
     inputs = {case: ch5_batch(case, 40, seed)[0] for seed, case in enumerate(CASES)}
-    np.savez(tmp_path / "in.npz", **{f"{c}/{k}": v for c, d in inputs.items()
-                                      for k, v in d.items()})
-    script = os.path.join(os.path.dirname(__file__), "kernel_check.py")
-    env = {**os.environ, "UAM_NO_JIT": "1"}
-    subprocess.run([sys.executable, script, str(tmp_path / "in.npz"), str(tmp_path / "out.npz")],
-                   env=env, check=True, capture_output=True, text=True, timeout=600)
-    plain = np.load(tmp_path / "out.npz")
-    assert not plain["jit_enabled"]  # the subprocess ran the plain-Python kernels
+    compiled = assert_compiled_equals_python(
+        _SCRIPT, {f"{c}/{k}": v for c, d in inputs.items() for k, v in d.items()})
     for case in CASES:
-        compiled = run_batch_law(case, inputs[case])
+        out = {key: compiled[f"{case}/{key}"] for key in ("CMD", "XCD", "XP", "V")}
         active = inputs[case]["active"]
         assert 0 < active.sum() < active.size
-        for key, value in compiled.items():
+        for key, value in out.items():
             assert np.all(np.isfinite(value[active])), (case, key)
-            np.testing.assert_array_equal(value, plain[f"{case}/{key}"], err_msg=f"{case} {key}")
+            if key != "XP":  # inactive rows keep the NaN they started with
+                assert np.all(np.isnan(value[~active])), (case, key)
         # the random inputs do exercise the projections (flags in xc_dot, clipped states)
         if case.startswith("absc"):
-            assert np.any(compiled["XCD"][active, -3:] == 1.0), case
-        assert np.any(compiled["XP"][active] != inputs[case]["XC"][active]), case
+            assert np.any(out["XCD"][active, -3:] == 1.0), case
+        assert np.any(out["XP"][active] != inputs[case]["XC"][active]), case
+        # and the subprocess ran the kernels of this process on the same inputs
+        here = run_batch_law(case, inputs[case])
+        for key, value in here.items():
+            np.testing.assert_array_equal(value, out[key], err_msg=f"{case} {key}")
 
 
 @pytest.mark.parametrize("case", CASES)

@@ -9,12 +9,9 @@
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
+from kernel_subprocess import assert_compiled_equals_python
 from scipy.spatial.transform import Rotation
 
 from controllers.ioabsc import (
@@ -116,41 +113,26 @@ def _kernel_outputs(XC, Y, REF, TR, P, active, t):
 
 
 _SCRIPT = r"""
-import sys
 import numpy as np
-from uam_pin.jit import JIT_ENABLED
-sys.path.insert(0, sys.argv[3])
-from test_ioabsc_kernel import _kernel_outputs
-data = np.load(sys.argv[1])
-out = {}
-for i in range(int(data["n"])):
-    rows = [data[f"{i}/{k}"] for k in ("XC", "Y", "REF", "TR", "P", "active")]
-    for k, a in zip(("CMD", "XCD", "XCP", "V"), _kernel_outputs(*rows, float(data["t"]))):
-        out[f"{i}/{k}"] = a
+
 from controllers.observer_differentiator import observer_derivative
-out["obs"] = np.array([observer_derivative(*row) for row in data["obs"]])
-out["jit"] = np.array(JIT_ENABLED)
-np.savez(sys.argv[2], **out)
+from test_ioabsc_kernel import _kernel_outputs
+
+out = {}
+for i in range(int(INPUTS["n"])):
+    rows = [INPUTS[f"{i}/{k}"] for k in ("XC", "Y", "REF", "TR", "P", "active")]
+    for k, a in zip(("CMD", "XCD", "XCP", "V"), _kernel_outputs(*rows, float(INPUTS["t"]))):
+        out[f"{i}/{k}"] = a
+out["obs"] = np.array([observer_derivative(*row) for row in INPUTS["obs"]])
+dump(**out)
 """
-
-
-def _run_script(inputs, outputs, no_jit: bool) -> dict:
-    env = dict(os.environ)
-    env.pop("UAM_NO_JIT", None)
-    if no_jit:
-        env["UAM_NO_JIT"] = "1"
-    here = os.path.dirname(os.path.abspath(__file__))
-    subprocess.run([sys.executable, "-c", _SCRIPT, str(inputs), str(outputs), here], env=env,
-                   check=True, capture_output=True, text=True)
-    with np.load(outputs) as f:
-        return {k: f[k] for k in f.files}
 
 
 def _bits(a: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(a, dtype=np.float64).view(np.uint64)
 
 
-def test_compiled_and_plain_python_kernels_agree_bitwise(tmp_path):
+def test_compiled_and_plain_python_kernels_agree_bitwise():
     """evaluate, project, lyapunov and the observer kernel: numba == UAM_NO_JIT=1, bit for bit,
     on 9 option sets x 24 seeded random vehicles (some inactive, some at the bounds)."""
     rng = np.random.default_rng(20240612)
@@ -163,15 +145,7 @@ def test_compiled_and_plain_python_kernels_agree_bitwise(tmp_path):
     inputs["obs"] = np.column_stack([rng.normal(size=(200, 4)),
                                      np.tile(ObserverDifferentiator(1, 37.0).kernel_params,
                                              (200, 1))])
-    np.savez(tmp_path / "in.npz", **inputs)
-    compiled = _run_script(tmp_path / "in.npz", tmp_path / "jit.npz", no_jit=False)
-    plain = _run_script(tmp_path / "in.npz", tmp_path / "py.npz", no_jit=True)
-    assert bool(plain.pop("jit")) is False
-    if not bool(compiled.pop("jit")):
-        pytest.skip("numba is not installed: nothing compiled to compare")
-    assert compiled.keys() == plain.keys()
-    for key in compiled:
-        assert np.array_equal(_bits(compiled[key]), _bits(plain[key])), key
+    compiled = assert_compiled_equals_python(_SCRIPT, inputs)
     for i in range(len(OPTION_SETS)):  # and the outputs are real numbers where active
         act = inputs[f"{i}/active"]
         assert np.all(np.isfinite(compiled[f"{i}/XCD"][act]))
