@@ -61,7 +61,8 @@ through the k_bar R z_omega term of eq. 5.63; 2 is the best of these and keeps
 omega_d_dot (proportional to k_omega z_omega) moderate. Override with
 ``gains={"k_omega": ...}``.
 
-Saturated yaw error (gain ``z_psi_max`` = c [rad], default 0 = off, the thesis law; set
+Saturated yaw error (gain ``z_psi_max`` = c [rad], default 0 = off, the thesis law, ``inf`` in
+the parameter row as every bound that is off (``controllers.bounds``); set
 to 0.5 in ``FULL_SIMULATOR_GAINS``). With ``s = c tanh(z_psi/c)`` and ``D = ds/dz`` the yaw
 backstepping is redone on ``c^2 log cosh(z_psi/c)`` (gradient s) instead of z_psi^2/2::
 
@@ -110,7 +111,8 @@ on row views); :func:`evaluate`, :func:`project` and :func:`lyapunov` (V_4c) are
 batch kernels over K vehicles (``BATCH_LAW``), and the ``ABSCModified`` object is their
 K = 1 view. Parameter row (``ABSCModified.params``, (50,) float64): the head of
 ``controllers/adaptive_backstepping.py`` (columns 0:46, ``AB_*``), then ``46 k_omega``,
-``47 k_psi2``, ``48 z_psi_max`` [rad] (0 = off), ``49 omega_d_max`` [rad/s].
+``47 k_psi2``, ``48 z_psi_max`` [rad] (``inf`` = off: the gain 0), ``49 omega_d_max``
+[rad/s].
 """
 
 from __future__ import annotations
@@ -158,6 +160,7 @@ from controllers.backstepping_common import (
     yaw_row,
 )
 from controllers.base import BatchLaw
+from controllers.bounds import saturation_energy, smooth_saturation
 from controllers.gains import resolve_gains
 from controllers.regressors import regressor_entries, regressor_times
 from uam_pin.errors import ConfigError
@@ -196,24 +199,6 @@ XC_OMEGA_D = XC_VARIANT
 
 
 @njit(cache=True)
-def yaw_saturation(z, c):
-    """(s_psi, ds_psi/dz) of the saturated yaw error ``s = c tanh(z / c)`` ((z, 1) when c = 0)."""
-    if c == 0.0:
-        return z, 1.0
-    th = math.tanh(z / c)
-    return c * th, 1.0 - th * th
-
-
-@njit(cache=True)
-def yaw_energy(z, c):
-    """The yaw term of V_4b: z^2 / 2, or c^2 log cosh(z / c) (gradient s_psi) when c > 0."""
-    if c == 0.0:
-        return 0.5 * z * z
-    x = abs(z) / c  # log cosh x = x + log1p(exp(-2x)) - log 2, stable for large x
-    return c * c * (x + math.log1p(math.exp(-2.0 * x)) - math.log(2.0))
-
-
-@njit(cache=True)
 def _law(t, xc, y, ref, tr, p, cmd, xcd):
     """Modified ABSC at one vehicle (module docstring): writes ``cmd``, ``xcd``; returns terms.
 
@@ -245,7 +230,7 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     phi, theta = y[STATE_ETA], y[STATE_ETA + 1]
     m = yaw_row(phi, theta)
     z_psi = wrap(y[STATE_ETA + 2] - ref[REF_PSI])
-    z_psi1, D_psi = yaw_saturation(z_psi, p[P_Z_PSI_MAX])  # s_psi; = z_psi when off
+    z_psi1, D_psi, _ = smooth_saturation(z_psi, p[P_Z_PSI_MAX])  # s_psi; = z_psi when off
     z_psi2 = k_psi1 * z_psi1 + dot3(m, omega) - ref[REF_PSI_DOT]
     omega_d_dot = omega_d_dot_modified(
         z3, s, R, omega, phi, theta, au, s_bar, z_omega, z_psi1, z_psi2, p[P_K_OMEGA], k_df,
@@ -283,7 +268,7 @@ def _lyapunov_terms(t, xc, y, ref, tr, p, cmd, xcd):
     E_f, E_J, E_tau, _, _ = estimation_energy(xc, tr, p, a_hat)
     zz1, zz2, zz3, zzw = dot3(z1, z1), dot3(z2, z2), dot3(z3, z3), dot3(z_omega, z_omega)
     V_3b = 0.5 * (zz1 + zz2 + zz3) + E_f
-    V_4b = V_3b + 0.5 * (zzw + z_psi2 * z_psi2) + yaw_energy(z_psi, p[P_Z_PSI_MAX])
+    V_4b = V_3b + 0.5 * (zzw + z_psi2 * z_psi2) + saturation_energy(z_psi, p[P_Z_PSI_MAX])
     V_4c = 0.5 * dot3(z4, mat_vec(tr[TRUTH_J:TRUTH_J + 9], z4)) + E_J + E_tau
     diss_4b = (p[AB_K1] * zz1 + p[AB_K2] * zz2 + p[AB_K3] * zz3 + p[P_K_OMEGA] * zzw
                + p[AB_K_PSI1] * z_psi1 * z_psi1 + p[P_K_PSI2] * z_psi2 * z_psi2)
@@ -417,6 +402,8 @@ class ABSCModified(AdaptiveBackstepping):
                 f"got {z_psi_max!r}"
             )
         self.z_psi_max = float(z_psi_max)
+        #: the bound as the kernels read it: off (gain 0) is inf (controllers.bounds)
+        self._z_psi_bound = self.z_psi_max if self.z_psi_max > 0.0 else math.inf
         self.gains = resolve_gains(DEFAULT_GAINS, gains, self.name)
         self._init_adaptive(
             m_nominal, J_nominal, mass_factor0=mass_factor0, inertia_factor0=inertia_factor0,
@@ -430,7 +417,7 @@ class ABSCModified(AdaptiveBackstepping):
 
     def _variant_params(self) -> list[float]:
         g = self.gains
-        return [g["k_omega"], g["k_psi2"], self.z_psi_max, self.omega_d_max]
+        return [g["k_omega"], g["k_psi2"], self._z_psi_bound, self.omega_d_max]
 
     # ------------------------------------------------------------------ state
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
@@ -447,15 +434,15 @@ class ABSCModified(AdaptiveBackstepping):
 
     def _yaw_error(self, z: float) -> float:
         """s_psi = c tanh(z / c) with c = z_psi_max (z itself when off)."""
-        return float(yaw_saturation(float(z), self.z_psi_max)[0])
+        return float(smooth_saturation(float(z), self._z_psi_bound)[0])
 
     def _yaw_slope(self, z: float) -> float:
         """ds_psi/dz = 1 - tanh(z / c)^2 (1 when off)."""
-        return float(yaw_saturation(float(z), self.z_psi_max)[1])
+        return float(smooth_saturation(float(z), self._z_psi_bound)[1])
 
     def _yaw_energy(self, z: float) -> float:
         """The yaw term of V_4b: z^2 / 2, or c^2 log cosh(z / c) (gradient s_psi) when on."""
-        return float(yaw_energy(float(z), self.z_psi_max))
+        return float(saturation_energy(float(z), self._z_psi_bound))
 
     # ------------------------------------------------------------------ Lyapunov
     def lyapunov_terms(

@@ -73,8 +73,9 @@ tracked to ~4e-6 m after 10 s (1 kHz zero-order hold), with peak thrust 27 N
 non-finite or non-positive gains raise ``ConfigError``.
 
 The law is written once, as the compiled per-vehicle kernel :func:`_law` on scalars
-and 3-tuples (``math.tanh`` per component, no NumPy on arrays, so the compiled and
-the plain-Python kernel give the same bits), and :func:`evaluate` runs it over a
+and 3-tuples (``sat`` is ``controllers.bounds.smooth_saturation``, with ``math.tanh``
+per component; no NumPy on arrays, so the compiled and the plain-Python kernel give
+the same bits), and :func:`evaluate` runs it over a
 batch of K vehicles (``controllers.base.BatchLaw``). ``GeometricController`` is the
 single-vehicle view (K = 1) over these kernels; ``compute`` returns every term of
 the same ``_law``.
@@ -93,6 +94,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from controllers.base import BatchLaw, KernelController
+from controllers.bounds import smooth_saturation
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
@@ -152,14 +154,6 @@ GEO_P_MODEL, GEO_P_PROJECTION, GEO_P_SIZE = 26, 27, 28
 
 
 # --- the pieces of the law (scalars and 3-tuples only: nothing is allocated) ---------------
-@njit(cache=True)
-def _sat(e, e_max):
-    """e_max tanh(e / e_max) and its first two derivatives in e (one component)."""
-    th = math.tanh(e / e_max)
-    ds = 1.0 - th * th
-    return e_max * th, ds, -2.0 * th * ds / e_max
-
-
 @njit(cache=True)
 def _unit_derivatives(n, n_dot, n_ddot):
     """u = n/|n| and its first two time derivatives, given those of n (3-tuples)."""
@@ -267,7 +261,9 @@ def _law(y, ref, prm, cmd):
     e_x = sub3(p, p_d)
     e_v = sub3(v, v_d)
     # smooth componentwise saturation of the position error, and its derivatives
-    sat0, sat1, sat2 = _sat(e_x[0], e_max[0]), _sat(e_x[1], e_max[1]), _sat(e_x[2], e_max[2])
+    sat0 = smooth_saturation(e_x[0], e_max[0])  # controllers.bounds
+    sat1 = smooth_saturation(e_x[1], e_max[1])
+    sat2 = smooth_saturation(e_x[2], e_max[2])
     s = (sat0[0], sat1[0], sat2[0])
     ds = (sat0[1], sat1[1], sat2[1])  # d sat / d e
     dds = (sat0[2], sat1[2], sat2[2])  # d^2 sat / d e^2

@@ -172,6 +172,7 @@ from collections.abc import Callable
 import numpy as np
 
 from controllers.base import BatchLaw, KernelController
+from controllers.bounds import saturation_energy3, smooth_saturation
 from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
 from controllers.observer_differentiator import ObserverDifferentiator, observer_derivative
@@ -210,7 +211,6 @@ __all__ = ["IOABSC", "IOABSC_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", 
 #: Gravitational acceleration [m/s^2] (= uam_pin.model.GRAVITY).
 GRAVITY = 9.81
 _INF = math.inf
-_LOG2 = math.log(2.0)
 
 #: Table 4.3.
 DEFAULT_GAINS: dict[str, object] = {
@@ -300,29 +300,6 @@ def force_to_thrust_attitude(F: np.ndarray, psi: float) -> tuple[float, float, f
 
 
 @njit(cache=True)
-def _sat(z, c):
-    """Smooth saturation s = c tanh(z/c) of one component and its slope ds/dz
-    (identity and 1 for c = inf)."""
-    if c == _INF:
-        return z, 1.0
-    th = math.tanh(z / c)
-    return c * th, 1.0 - th * th
-
-
-@njit(cache=True)
-def _sat_energy(z, c):
-    """sum c^2 log cosh(z_i/c) of a 3-tuple, whose gradient is the saturation s
-    (|z|^2/2 for c = inf)."""
-    if c == _INF:
-        return 0.5 * dot3(z, z)
-    total = 0.0
-    for i in range(3):
-        x = abs(z[i]) / c
-        total += x + math.log1p(math.exp(-2.0 * x)) - _LOG2
-    return c * c * total
-
-
-@njit(cache=True)
 def _project_rate(x, x_dot, bound):
     """x_dot, or 0 where it pushes x outside [-bound, bound] at the boundary."""
     if (x >= bound and x_dot > 0.0) or (x <= -bound and x_dot < 0.0):
@@ -346,9 +323,9 @@ def _outer_errors(y, ref, p):
     k1, c = p[P_K1], p[P_Z1_MAX]
     z1 = sub3(vec3(y, STATE_P), vec3(ref, REF_P))
     e_v = sub3(vec3(y, STATE_V), vec3(ref, REF_V))
-    s0, d0 = _sat(z1[0], c)
-    s1_, d1 = _sat(z1[1], c)
-    s2, d2 = _sat(z1[2], c)
+    s0, d0, _ = smooth_saturation(z1[0], c)
+    s1_, d1, _ = smooth_saturation(z1[1], c)
+    s2, d2, _ = smooth_saturation(z1[2], c)
     s1 = (s0, s1_, s2)
     z2 = (e_v[0] + k1 * s0, e_v[1] + k1 * s1_, e_v[2] + k1 * s2)
     return z1, s1, (d0, d1, d2), e_v, z2
@@ -432,9 +409,9 @@ def _attitude_errors(y, p, eta_d, eta_d_dot):
     k_eta, c = p[P_K_ETA], p[P_Z_ETA_MAX]
     phi, theta = y[STATE_ETA], y[STATE_ETA + 1]
     z_eta = (phi - eta_d[0], theta - eta_d[1], wrap(y[STATE_ETA + 2] - eta_d[2]))
-    s0, d0 = _sat(z_eta[0], c)
-    s1, d1 = _sat(z_eta[1], c)
-    s2, d2 = _sat(z_eta[2], c)
+    s0, d0, _ = smooth_saturation(z_eta[0], c)
+    s1, d1, _ = smooth_saturation(z_eta[1], c)
+    s2, d2, _ = smooth_saturation(z_eta[2], c)
     sigma = (eta_d_dot[0] - k_eta * s0, eta_d_dot[1] - k_eta * s1, eta_d_dot[2] - k_eta * s2)
     cf, sf = math.cos(phi), math.sin(phi)
     ct, st = math.cos(theta), math.sin(theta)
@@ -595,7 +572,7 @@ def _lyapunov_outer(xc, y, ref, tr, p):
     e_d = 0.0
     for i in range(3):
         e_d += (w * d_f_tilde[i]) * d_f_tilde[i]
-    return (_sat_energy(z1, p[P_Z1_MAX]) + 0.5 * dot3(z2, z2) + e_d
+    return (saturation_energy3(z1, p[P_Z1_MAX]) + 0.5 * dot3(z2, z2) + e_d
             + 0.5 / p[P_LAMBDA] * (a_tilde * a_tilde))
 
 
@@ -621,7 +598,7 @@ def _lyapunov_inner(xc, y, ref, tr, p):
     for i in range(3):
         d = tr[TRUTH_D_TAU + i] - xc[XC_DT + i]
         e_d += d * (d / p[P_UPSILON + i])
-    return _sat_energy(z_eta, p[P_Z_ETA_MAX]) + 0.5 * dot3(zJ, z) + 0.5 * e_J + 0.5 * e_d
+    return saturation_energy3(z_eta, p[P_Z_ETA_MAX]) + 0.5 * dot3(zJ, z) + 0.5 * e_J + 0.5 * e_d
 
 
 @njit(cache=True)
