@@ -116,11 +116,11 @@ from controllers.backstepping_common import (
     omega_d_position,
     omega_d_yaw,
     position_terms,
-    project_box3,
     rotation_of,
     yaw_row,
 )
 from controllers.base import BatchLaw
+from controllers.bounds import project_box3
 from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
 from controllers.regressors import regressor_entries, regressor_times

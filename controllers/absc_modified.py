@@ -155,12 +155,11 @@ from controllers.backstepping_common import (
     nominal_rates,
     omega_d_dot_modified,
     position_terms,
-    project_box3,
     rotation_of,
     yaw_row,
 )
 from controllers.base import BatchLaw
-from controllers.bounds import saturation_energy, smooth_saturation
+from controllers.bounds import project_box3, saturation_energy, smooth_saturation
 from controllers.gains import resolve_gains
 from controllers.regressors import regressor_entries, regressor_times
 from uam_pin.errors import ConfigError

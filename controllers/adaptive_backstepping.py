@@ -33,8 +33,8 @@ from collections.abc import Callable
 import numpy as np
 
 from controllers import backstepping_common as bc
-from controllers.backstepping_common import project_rate
 from controllers.base import KernelController
+from controllers.bounds import project_rate
 from controllers.regressors import J_from_Jv, Jv_from_J, jv_of_matrix_row, regressor_t_times
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit

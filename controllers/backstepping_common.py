@@ -56,6 +56,7 @@ from typing import NamedTuple
 import numpy as np
 
 from controllers.base import KernelController
+from controllers.bounds import project_rate
 from uam_pin.jit import njit
 from uam_pin.rotations import cross3, dot3, mat_t_vec, mat_vec, sub3, vec3, wrap
 from uam_pin.types import (
@@ -97,9 +98,6 @@ __all__ = [
     "omega_d_dot_absc",
     "omega_d_dot_modified",
     "cross_term_z3",
-    "project_rate",
-    "project_box3",
-    "project_interval",
     "mass_and_thrust_rates",
     "inertia_box",
     "known_model_law",
@@ -390,43 +388,7 @@ def cross_term_z3(R, au, z3):
 
 
 # ---------------------------------------------------------------------------------
-# Projections of the adaptive and internal states
-
-
-@njit(cache=True)
-def project_rate(value, rate, lower, upper, enabled):
-    """Projection keeping a scalar state in ``[lower, upper]`` (a_hat > 0, u > 0, boxes).
-
-    Returns ``(rate', acted)`` with ``rate' = 0`` when the state is at (or beyond) a
-    bound and the rate points outwards, else the rate unchanged. For an estimate
-    whose true value lies inside the bounds this never increases a Lyapunov
-    function with the term ``(true - value)^2 / (2 gain)`` (standard projection
-    argument: the removed term has the sign of ``-(true - value) * rate <= 0``).
-    A box ``|value| <= b`` is ``lower = -b, upper = b``; a floor is ``upper = inf``.
-    """
-    if enabled and ((value <= lower and rate < 0.0) or (value >= upper and rate > 0.0)):
-        return 0.0, True
-    return rate, False
-
-
-@njit(cache=True)
-def project_box3(value, rate, bound, enabled):
-    """:func:`project_rate` per component in the box ``|value_i| <= bound``: (3-tuple, acted)."""
-    r0, a0 = project_rate(value[0], rate[0], -bound, bound, enabled)
-    r1, a1 = project_rate(value[1], rate[1], -bound, bound, enabled)
-    r2, a2 = project_rate(value[2], rate[2], -bound, bound, enabled)
-    return (r0, r1, r2), a0 or a1 or a2
-
-
-def project_interval(value, rate, lower, upper, enabled: bool) -> tuple[np.ndarray, bool]:
-    """:func:`project_rate` per component of arrays (the inertia box): ``(rate', acted)``."""
-    out = np.array(rate, dtype=float)
-    acted = False
-    for i in range(out.shape[0]):
-        out[i], a = project_rate(float(value[i]), float(out[i]), float(lower[i]),
-                                 float(upper[i]), bool(enabled))
-        acted = acted or a
-    return out, acted
+# Projections of the adaptive and internal states (project_rate: controllers.bounds)
 
 
 @njit(cache=True)

@@ -81,10 +81,10 @@ from controllers.backstepping_common import (
     known_model_lyapunov_of,
     known_model_project,
     known_model_step,
-    project_box3,
     rotation_of,
 )
 from controllers.base import BatchLaw
+from controllers.bounds import project_box3
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
 from uam_pin.rotations import cross3, mat_vec, sub3, vec3

@@ -172,7 +172,7 @@ from collections.abc import Callable
 import numpy as np
 
 from controllers.base import BatchLaw, KernelController
-from controllers.bounds import saturation_energy3, smooth_saturation
+from controllers.bounds import project_box3, project_rate, saturation_energy3, smooth_saturation
 from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
 from controllers.observer_differentiator import ObserverDifferentiator, observer_derivative
@@ -300,14 +300,6 @@ def force_to_thrust_attitude(F: np.ndarray, psi: float) -> tuple[float, float, f
 
 
 @njit(cache=True)
-def _project_rate(x, x_dot, bound):
-    """x_dot, or 0 where it pushes x outside [-bound, bound] at the boundary."""
-    if (x >= bound and x_dot > 0.0) or (x <= -bound and x_dot < 0.0):
-        return 0.0
-    return x_dot
-
-
-@njit(cache=True)
 def _force_component(g_e3, d_f_hat, a_d, s1, ds1, e_v, z2, k1, k2, a_hat, saturated):
     """One component of F, eq. 4.16 (or its saturated form, module docstring)."""
     if saturated:
@@ -353,15 +345,9 @@ def _outer(xc, y, ref, p):
     a_hat_dot = -p[P_LAMBDA] * dot3(z2, F)  # eq. 4.14 (corrected: estimate law)
     k_df = p[P_K_DF]
     d_f_hat_dot = (k_df * z2[0], k_df * z2[1], k_df * z2[2])  # eq. 4.14 (corrected)
-    if p[P_PROJECTION] != 0.0:  # keep a_min <= a_hat <= a_max, |d_f_hat_i| <= d_f_max
-        if (a_hat <= p[P_A_MIN] and a_hat_dot < 0.0) or (
-            a_hat >= p[P_A_MAX] and a_hat_dot > 0.0
-        ):
-            a_hat_dot = 0.0
-        b = p[P_D_F_MAX]
-        d_f_hat_dot = (_project_rate(xc[XC_DF], d_f_hat_dot[0], b),
-                       _project_rate(xc[XC_DF + 1], d_f_hat_dot[1], b),
-                       _project_rate(xc[XC_DF + 2], d_f_hat_dot[2], b))
+    proj = p[P_PROJECTION] != 0.0  # keep a_min <= a_hat <= a_max, |d_f_hat_i| <= d_f_max
+    a_hat_dot = project_rate(a_hat, a_hat_dot, p[P_A_MIN], p[P_A_MAX], proj)[0]
+    d_f_hat_dot = project_box3(vec3(xc, XC_DF), d_f_hat_dot, p[P_D_F_MAX], proj)[0]
     psi = ref[REF_PSI] if p[P_YAW_DESIRED] != 0.0 else y[STATE_ETA + 2]
     u, phi_d, theta_d = _thrust_attitude(F0, F1, F2, psi)  # eq. 4.4
     return z1, z2, F, a_hat_dot, d_f_hat_dot, u, phi_d, theta_d
@@ -489,11 +475,8 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
         -p[g + 5] * (Y0[5] * z[0] + Y1[5] * z[1] + Y2[5] * z[2]),
     )
     d_tau_hat_dot = (p[P_UPSILON] * z[0], p[P_UPSILON + 1] * z[1], p[P_UPSILON + 2] * z[2])
-    if p[P_PROJECTION] != 0.0:  # |d_tau_hat_i| <= d_tau_max
-        b = p[P_D_TAU_MAX]
-        d_tau_hat_dot = (_project_rate(xc[XC_DT], d_tau_hat_dot[0], b),
-                         _project_rate(xc[XC_DT + 1], d_tau_hat_dot[1], b),
-                         _project_rate(xc[XC_DT + 2], d_tau_hat_dot[2], b))
+    d_tau_hat_dot = project_box3(vec3(xc, XC_DT), d_tau_hat_dot, p[P_D_TAU_MAX],
+                                 p[P_PROJECTION] != 0.0)[0]  # |d_tau_hat_i| <= d_tau_max
     return tau, J_v_hat_dot, d_tau_hat_dot
 
 

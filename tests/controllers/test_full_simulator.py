@@ -18,7 +18,8 @@ from controllers import make_controller
 from controllers.absc import ABSC
 from controllers.absc_modified import ABSCModified
 from controllers.akbsc import AKBSC
-from controllers.backstepping_common import FULL_SIMULATOR_GAINS, inertia_box, project_interval
+from controllers.backstepping_common import FULL_SIMULATOR_GAINS, inertia_box
+from controllers.bounds import project_interval
 from controllers.dobsc import DOBSC
 from controllers.regressors import Jv_from_J
 from uam_pin.frames import R_from_euler_zyx
