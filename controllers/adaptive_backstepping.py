@@ -35,7 +35,12 @@ import numpy as np
 from controllers import backstepping_common as bc
 from controllers.base import KernelController
 from controllers.bounds import project_rate
-from controllers.regressors import J_from_Jv, Jv_from_J, jv_of_matrix_row, regressor_t_times
+from controllers.regressors import (
+    J_from_Jv,
+    Jv_from_J,
+    inertia_estimate_energy,
+    regressor_t_times,
+)
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
 from uam_pin.rotations import sub3, vec3
@@ -141,17 +146,14 @@ def estimation_energy(xc, tr, p, a_hat):
     a_tilde = 1.0 / tr[TRUTH_M] - a_hat
     d_f_tilde = sub3(vec3(tr, TRUTH_D_F), vec3(xc, XC_D_F))
     d_tau_tilde = sub3(vec3(tr, TRUTH_D_TAU), vec3(xc, XC_D_TAU))
-    J_v = jv_of_matrix_row(tr[TRUTH_J:TRUTH_J + 9])
-    E_J = 0.0
-    for i in range(6):
-        e = J_v[i] - xc[XC_J_V + i]
-        E_J += e * (e / p[AB_GAMMA + i])
+    E_J = inertia_estimate_energy(tr[TRUTH_J:TRUTH_J + 9], xc[XC_J_V:XC_J_V + 6],
+                                  p[AB_GAMMA:AB_GAMMA + 6])
     E_f = (a_tilde * a_tilde / (2.0 * p[AB_LAMBDA])
            + (d_f_tilde[0] * d_f_tilde[0] + d_f_tilde[1] * d_f_tilde[1]
               + d_f_tilde[2] * d_f_tilde[2]) / (2.0 * p[AB_K_DF]))
     E_tau = (d_tau_tilde[0] * d_tau_tilde[0] + d_tau_tilde[1] * d_tau_tilde[1]
              + d_tau_tilde[2] * d_tau_tilde[2]) / (2.0 * p[AB_K_DTAU])
-    return E_f, 0.5 * E_J, E_tau, a_tilde, d_f_tilde
+    return E_f, E_J, E_tau, a_tilde, d_f_tilde
 
 
 class AdaptiveBackstepping(KernelController):

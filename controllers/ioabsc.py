@@ -176,10 +176,17 @@ from controllers.bounds import project_box3, project_rate, saturation_energy3, s
 from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
 from controllers.observer_differentiator import ObserverDifferentiator, observer_derivative
-from controllers.regressors import J_from_Jv, Jv_from_J
+from controllers.regressors import (
+    J_from_Jv,
+    Jv_from_J,
+    inertia_estimate_energy,
+    regressor_entries,
+    regressor_t_times,
+    regressor_times,
+)
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
-from uam_pin.rotations import dot3, sub3, vec3, wrap
+from uam_pin.rotations import dot3, mat_t_vec, sub3, vec3, wrap
 from uam_pin.types import (
     CMD_SIZE,
     CMD_TAU,
@@ -415,7 +422,8 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
     k_eta, k_omega = p[P_K_ETA], p[P_K_OMEGA]
     z_eta, s, ds, sigma, z, trig = _attitude_errors(y, p, eta_d, eta_d_dot)
     cf, sf, ct, st = trig
-    w1, w2, w3 = y[STATE_OMEGA], y[STATE_OMEGA + 1], y[STATE_OMEGA + 2]
+    omega = vec3(y, STATE_OMEGA)
+    w1, w2, w3 = omega
     tt = math.tan(y[STATE_ETA + 1])
     # W^-1 (eta_dot = W^-1 omega, eq. 4.3c): [[1, sf tt, cf tt], [0, cf, -sf], [0, sf/ct, cf/ct]]
     wi01, wi02, wi21, wi22 = sf * tt, cf * tt, sf / ct, cf / ct
@@ -445,35 +453,19 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
     b0 = Wd_sigma[0] + W_x[0] - damp[0]  # omega_bar_d, eq. 4.35
     b1 = Wd_sigma[1] + W_x[1] - damp[1]
     b2 = Wd_sigma[2] + W_x[2] - damp[2]
-    # Y = Phi(omega) + Psi(omega_bar_d), eq. 4.36 (controllers.regressors), J_v order
-    # [Jxx, Jyy, Jzz, Jxy, Jyz, Jzx]
-    Y0 = (b0, -w2 * w3, w2 * w3, -w1 * w3 + b1, w2 * w2 - w3 * w3, w1 * w2 + b2)
-    Y1 = (w1 * w3, b1, -w1 * w3, w2 * w3 + b0, -w1 * w2 + b2, w3 * w3 - w1 * w1)
-    Y2 = (-w1 * w2, w1 * w2, b2, w1 * w1 - w2 * w2, w1 * w3 + b1, -w2 * w3 + b0)
-    Jv = (xc[XC_JV], xc[XC_JV + 1], xc[XC_JV + 2], xc[XC_JV + 3], xc[XC_JV + 4],
-          xc[XC_JV + 5])
-    YJ0 = Y0[0] * Jv[0] + Y0[1] * Jv[1] + Y0[2] * Jv[2] + Y0[3] * Jv[3] + Y0[4] * Jv[4] \
-        + Y0[5] * Jv[5]
-    YJ1 = Y1[0] * Jv[0] + Y1[1] * Jv[1] + Y1[2] * Jv[2] + Y1[3] * Jv[3] + Y1[4] * Jv[4] \
-        + Y1[5] * Jv[5]
-    YJ2 = Y2[0] * Jv[0] + Y2[1] * Jv[1] + Y2[2] * Jv[2] + Y2[3] * Jv[3] + Y2[4] * Jv[4] \
-        + Y2[5] * Jv[5]
+    Y = regressor_entries(omega, (b0, b1, b2))  # Phi(omega) + Psi(omega_bar_d), eq. 4.36
+    YJ = regressor_times(Y, xc[XC_JV : XC_JV + 6])
     # W^-T s_eta
     v0 = s[0]
     v1 = wi01 * s[0] + cf * s[1] + wi21 * s[2]
     v2 = wi02 * s[0] - sf * s[1] + wi22 * s[2]
-    tau = (-k_omega * z[0] - v0 + YJ0 - xc[XC_DT],  # eq. 4.41
-           -k_omega * z[1] - v1 + YJ1 - xc[XC_DT + 1],
-           -k_omega * z[2] - v2 + YJ2 - xc[XC_DT + 2])
+    tau = (-k_omega * z[0] - v0 + YJ[0] - xc[XC_DT],  # eq. 4.41
+           -k_omega * z[1] - v1 + YJ[1] - xc[XC_DT + 1],
+           -k_omega * z[2] - v2 + YJ[2] - xc[XC_DT + 2])
+    YTz = regressor_t_times(Y, z)
     g = P_GAMMA
-    J_v_hat_dot = (  # eq. 4.43 (corrected): -Gamma Y' z_omega
-        -p[g] * (Y0[0] * z[0] + Y1[0] * z[1] + Y2[0] * z[2]),
-        -p[g + 1] * (Y0[1] * z[0] + Y1[1] * z[1] + Y2[1] * z[2]),
-        -p[g + 2] * (Y0[2] * z[0] + Y1[2] * z[1] + Y2[2] * z[2]),
-        -p[g + 3] * (Y0[3] * z[0] + Y1[3] * z[1] + Y2[3] * z[2]),
-        -p[g + 4] * (Y0[4] * z[0] + Y1[4] * z[1] + Y2[4] * z[2]),
-        -p[g + 5] * (Y0[5] * z[0] + Y1[5] * z[1] + Y2[5] * z[2]),
-    )
+    J_v_hat_dot = (-p[g] * YTz[0], -p[g + 1] * YTz[1], -p[g + 2] * YTz[2],  # eq. 4.43
+                   -p[g + 3] * YTz[3], -p[g + 4] * YTz[4], -p[g + 5] * YTz[5])  # (corrected)
     d_tau_hat_dot = (p[P_UPSILON] * z[0], p[P_UPSILON + 1] * z[1], p[P_UPSILON + 2] * z[2])
     d_tau_hat_dot = project_box3(vec3(xc, XC_DT), d_tau_hat_dot, p[P_D_TAU_MAX],
                                  p[P_PROJECTION] != 0.0)[0]  # |d_tau_hat_i| <= d_tau_max
@@ -567,21 +559,14 @@ def _lyapunov_inner(xc, y, ref, tr, p):
     value, rate, accel, _ = _differentiator(xc, p, phi_d, theta_d)
     eta_d, eta_d_dot, _ = _attitude_reference(ref, p, value, rate, accel, phi_d, theta_d)
     z_eta, _, _, _, z, _ = _attitude_errors(y, p, eta_d, eta_d_dot)
-    j = TRUTH_J
-    zJ = (z[0] * tr[j] + z[1] * tr[j + 3] + z[2] * tr[j + 6],  # z_omega' J
-          z[0] * tr[j + 1] + z[1] * tr[j + 4] + z[2] * tr[j + 7],
-          z[0] * tr[j + 2] + z[1] * tr[j + 5] + z[2] * tr[j + 8])
-    # J_v of the true J (eq. 4.36 order; controllers.regressors.Jv_from_J)
-    J_v = (tr[j], tr[j + 4], tr[j + 8], tr[j + 1], tr[j + 5], tr[j + 6])
-    e_J = 0.0
-    for i in range(6):
-        d = J_v[i] - xc[XC_JV + i]
-        e_J += d * (d / p[P_GAMMA + i])
+    J = tr[TRUTH_J : TRUTH_J + 9]
+    zJ = mat_t_vec(J, z)  # (z_omega' J)'
+    E_J = inertia_estimate_energy(J, xc[XC_JV : XC_JV + 6], p[P_GAMMA : P_GAMMA + 6])
     e_d = 0.0
     for i in range(3):
         d = tr[TRUTH_D_TAU + i] - xc[XC_DT + i]
         e_d += d * (d / p[P_UPSILON + i])
-    return saturation_energy3(z_eta, p[P_Z_ETA_MAX]) + 0.5 * dot3(zJ, z) + 0.5 * e_J + 0.5 * e_d
+    return saturation_energy3(z_eta, p[P_Z_ETA_MAX]) + 0.5 * dot3(zJ, z) + E_J + 0.5 * e_d
 
 
 @njit(cache=True)
@@ -597,8 +582,6 @@ def _lyapunov(t, XC, Y, REF, TR, P, V, active):
 IOABSC_LAW = BatchLaw(evaluate=_evaluate, project=_project, lyapunov=_lyapunov)
 
 _ACTIVE_ONE = np.ones(1, dtype=np.bool_)
-#: J_v index of each entry of the row-major (3, 3) J (eq. 4.36 order).
-_JV_OF_J = np.array([0, 3, 5, 3, 1, 4, 5, 4, 2])
 
 
 class IOABSC(KernelController):
@@ -833,10 +816,7 @@ class IOABSC(KernelController):
         with np.errstate(divide="ignore"):
             m_hat = np.where(a_hat != 0, 1.0 / np.where(a_hat != 0, a_hat, 1.0), np.inf)
         J_v_hat = xc[..., XC_JV : XC_JV + 6].copy()
-        if xc.ndim == 1:
-            J_hat = J_from_Jv(J_v_hat)
-        else:  # J_from_Jv of every row
-            J_hat = J_v_hat[..., _JV_OF_J].reshape(*xc.shape[:-1], 3, 3)
+        J_hat = J_from_Jv(J_v_hat)  # (..., 3, 3)
         return {
             "a_hat": np.float64(a_hat) if xc.ndim == 1 else a_hat.copy(),
             "m_hat": np.float64(m_hat) if xc.ndim == 1 else m_hat,

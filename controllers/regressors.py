@@ -24,7 +24,9 @@ compiled and the Python code agree bitwise), which the batch laws of Ch. 4-5 cal
   row-major (3 x 6); :func:`regressor_entries` their sum Y = Phi(omega) + Psi(x);
 - :func:`regressor_times` ``Y @ J_v`` (3-tuple), :func:`regressor_t_times` ``Y^T z``
   (6-tuple);
-- :func:`jv_of_matrix_row` the J_v of a row-major 9-sequence (a truth row's J).
+- :func:`jv_of_matrix_row` the J_v of a row-major 9-sequence (a truth row's J);
+- :func:`inertia_estimate_energy` the Lyapunov term ``J_v_tilde^T Gamma^-1 J_v_tilde / 2``
+  of an inertia estimate (eqs. 4.39, 5.43, 5.81).
 
 The NumPy functions below are thin views of those kernels.
 
@@ -52,6 +54,7 @@ __all__ = [
     "regressor_times",
     "regressor_t_times",
     "jv_of_matrix_row",
+    "inertia_estimate_energy",
 ]
 
 #: Names of the entries of J_v, in the order of eq. 4.36.
@@ -126,6 +129,22 @@ def regressor_t_times(Y, z):
 def jv_of_matrix_row(J):
     """J_v (6-tuple, eq. 4.36 ordering) of a symmetric J given row-major as a 9-sequence."""
     return (J[0], J[4], J[8], J[1], J[5], J[6])
+
+
+@njit(cache=True)
+def inertia_estimate_energy(J, J_v_hat, Gamma):
+    """``J_v_tilde^T Gamma^-1 J_v_tilde / 2`` with ``J_v_tilde = J_v(J) - J_v_hat``.
+
+    Args:
+        J: the true inertia, row-major 9-sequence [kg m^2]; J_v_hat: 6-sequence, the
+            estimate (eq. 4.36 ordering); Gamma: 6-sequence, the diagonal adaptation gain.
+    """
+    J_v = jv_of_matrix_row(J)
+    total = 0.0
+    for i in range(6):
+        e = J_v[i] - J_v_hat[i]
+        total += e * (e / Gamma[i])
+    return 0.5 * total
 
 
 def J_from_Jv(J_v: np.ndarray) -> np.ndarray:

@@ -5,7 +5,14 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from controllers.regressors import JV_NAMES, J_from_Jv, Jv_from_J, Phi, Psi
+from controllers.regressors import (
+    JV_NAMES,
+    J_from_Jv,
+    Jv_from_J,
+    Phi,
+    Psi,
+    inertia_estimate_energy,
+)
 from uam_pin.errors import InputError, UamError
 from uam_pin.frames import skew
 
@@ -59,6 +66,20 @@ def test_round_trip(seed):
     np.testing.assert_allclose(J_from_Jv(Jv_from_J(J)), J, atol=1e-15)
     Jv = rng.normal(size=6)
     np.testing.assert_allclose(Jv_from_J(J_from_Jv(Jv)), Jv, atol=1e-15)
+
+
+def test_inertia_estimate_energy_is_the_weighted_square_of_the_error():
+    """J_v_tilde' Gamma^-1 J_v_tilde / 2 (eqs. 4.39, 5.43), compiled == plain Python."""
+    rng = np.random.default_rng(9)
+    for _ in range(50):
+        A = rng.normal(size=(3, 3))
+        J = A @ A.T + np.eye(3)
+        J_v_hat, Gamma = rng.normal(size=6), rng.uniform(1e-4, 1e-1, 6)
+        e = Jv_from_J(J) - J_v_hat
+        got = inertia_estimate_energy(J.reshape(9), J_v_hat, Gamma)
+        assert got == pytest.approx(0.5 * e @ np.diag(1 / Gamma) @ e, rel=1e-13)
+        py = getattr(inertia_estimate_energy, "py_func", inertia_estimate_energy)
+        assert got == py(J.reshape(9), J_v_hat, Gamma)
 
 
 def test_bad_inputs_raise_input_error():
