@@ -58,7 +58,18 @@ import numpy as np
 from controllers.base import KernelController
 from controllers.bounds import project_rate
 from uam_pin.jit import njit
-from uam_pin.rotations import cross3, dot3, mat_t_vec, mat_vec, sub3, vec3, wrap
+from uam_pin.rotations import (
+    W_inv_row3,
+    W_inv_row3_dot,
+    cross3,
+    dot3,
+    euler_trig,
+    mat_t_vec,
+    mat_vec,
+    sub3,
+    vec3,
+    wrap,
+)
 from uam_pin.types import (
     REF_A,
     REF_J,
@@ -283,20 +294,20 @@ def omega_d_position(R, au, s):
 
 @njit(cache=True)
 def yaw_row(phi, theta):
-    """m(eta) = e3^T W^-1(eta), 3-tuple: ``psi_dot = m . omega`` (eq. 2.4)."""
-    ct = math.cos(theta)
-    return (0.0, math.sin(phi) / ct, math.cos(phi) / ct)
+    """m(eta) = e3^T W^-1(eta), 3-tuple: ``psi_dot = m . omega`` (eqs. 2.4, 5.37;
+    ``uam_pin.rotations.W_inv_row3``)."""
+    return W_inv_row3(euler_trig(phi, theta))
 
 
 @njit(cache=True)
 def yaw_row_dot(phi, theta, omega):
-    """d/dt m(eta) along eta_dot = W^-1 omega, 3-tuple (the e3^T d(W^-1)/dt of eq. 5.74)."""
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
+    """d/dt m(eta) along eta_dot = W^-1 omega, 3-tuple (the e3^T d(W^-1)/dt of eq. 5.74;
+    ``uam_pin.rotations.W_inv_row3_dot``)."""
+    w = euler_trig(phi, theta)
+    cf, sf, ct, st = w[0], w[1], w[2], w[3]
     phi_dot = omega[0] + (sf * omega[1] + cf * omega[2]) * st / ct
     theta_dot = cf * omega[1] - sf * omega[2]
-    return (0.0, (cf * phi_dot * ct + sf * st * theta_dot) / (ct * ct),
-            (-sf * phi_dot * ct + cf * st * theta_dot) / (ct * ct))
+    return W_inv_row3_dot(w, (phi_dot, theta_dot))
 
 
 @njit(cache=True)

@@ -186,7 +186,18 @@ from controllers.regressors import (
 )
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
-from uam_pin.rotations import dot3, mat_t_vec, sub3, vec3, wrap
+from uam_pin.rotations import (
+    W_dot_times,
+    W_inv_T_times,
+    W_inv_times,
+    W_times,
+    dot3,
+    euler_trig,
+    mat_t_vec,
+    sub3,
+    vec3,
+    wrap,
+)
 from uam_pin.types import (
     CMD_SIZE,
     CMD_TAU,
@@ -398,7 +409,8 @@ def _attitude_reference(ref, p, value, rate, accel, phi_d, theta_d):
 @njit(cache=True)
 def _attitude_errors(y, p, eta_d, eta_d_dot):
     """z_eta (4.31, yaw wrapped), its saturation s_eta and slope ds_eta, sigma = eta_d_dot
-    - k_eta s_eta and z_omega = omega - W sigma (4.32), 3-tuples, and (cf, sf, ct, st)."""
+    - k_eta s_eta and z_omega = omega - W sigma (4.32), 3-tuples, and the trigonometry
+    ``w`` of W(eta) (``uam_pin.rotations.euler_trig``)."""
     k_eta, c = p[P_K_ETA], p[P_Z_ETA_MAX]
     phi, theta = y[STATE_ETA], y[STATE_ETA + 1]
     z_eta = (phi - eta_d[0], theta - eta_d[1], wrap(y[STATE_ETA + 2] - eta_d[2]))
@@ -406,13 +418,9 @@ def _attitude_errors(y, p, eta_d, eta_d_dot):
     s1, d1, _ = smooth_saturation(z_eta[1], c)
     s2, d2, _ = smooth_saturation(z_eta[2], c)
     sigma = (eta_d_dot[0] - k_eta * s0, eta_d_dot[1] - k_eta * s1, eta_d_dot[2] - k_eta * s2)
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    # W(eta) of eq. 2.4: [[1, 0, -st], [0, cf, sf ct], [0, -sf, cf ct]]
-    z_omega = (y[STATE_OMEGA] - (sigma[0] - st * sigma[2]),
-               y[STATE_OMEGA + 1] - (cf * sigma[1] + sf * ct * sigma[2]),
-               y[STATE_OMEGA + 2] - (-sf * sigma[1] + cf * ct * sigma[2]))
-    return z_eta, (s0, s1, s2), (d0, d1, d2), sigma, z_omega, (cf, sf, ct, st)
+    w = euler_trig(phi, theta)
+    z_omega = sub3(vec3(y, STATE_OMEGA), W_times(w, sigma))
+    return z_eta, (s0, s1, s2), (d0, d1, d2), sigma, z_omega, w
 
 
 @njit(cache=True)
@@ -420,22 +428,9 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
     """The inner loop (Sec. 4.3) of one vehicle: (tau (4.41), J_v_hat_dot (4.43 corrected),
     d_tau_hat_dot (4.43 corrected, projected)), 3-, 6- and 3-tuples."""
     k_eta, k_omega = p[P_K_ETA], p[P_K_OMEGA]
-    z_eta, s, ds, sigma, z, trig = _attitude_errors(y, p, eta_d, eta_d_dot)
-    cf, sf, ct, st = trig
+    z_eta, s, ds, sigma, z, w = _attitude_errors(y, p, eta_d, eta_d_dot)
     omega = vec3(y, STATE_OMEGA)
-    w1, w2, w3 = omega
-    tt = math.tan(y[STATE_ETA + 1])
-    # W^-1 (eta_dot = W^-1 omega, eq. 4.3c): [[1, sf tt, cf tt], [0, cf, -sf], [0, sf/ct, cf/ct]]
-    wi01, wi02, wi21, wi22 = sf * tt, cf * tt, sf / ct, cf / ct
-    dphi = w1 + wi01 * w2 + wi02 * w3
-    dtheta = cf * w2 - sf * w3
-    # W_dot(eta, eta_dot): [[0, 0, -ct dth], [0, -sf dph, cf ct dph - sf st dth],
-    #                       [0, -cf dph, -sf ct dph - cf st dth]]
-    wd02 = -ct * dtheta
-    wd11, wd12 = -sf * dphi, cf * ct * dphi - sf * st * dtheta
-    wd21, wd22 = -cf * dphi, -sf * ct * dphi - cf * st * dtheta
-    Wd_sigma = (wd02 * sigma[2], wd11 * sigma[1] + wd12 * sigma[2],
-                wd21 * sigma[1] + wd22 * sigma[2])
+    Wd_sigma = W_dot_times(w, W_inv_times(w, omega), sigma)  # eta_dot = W^-1 omega (4.3c)
     if p[P_Z_ETA_MAX] == _INF:  # eq. 4.35
         kk = k_eta * k_eta
         x = (eta_d_ddot[0] + kk * z_eta[0], eta_d_ddot[1] + kk * z_eta[1],
@@ -445,23 +440,21 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
         kk = k_eta * k_eta
         x = (eta_d_ddot[0] + kk * ds[0] * s[0], eta_d_ddot[1] + kk * ds[1] * s[1],
              eta_d_ddot[2] + kk * ds[2] * s[2])
-        q = (ds[0] * (z[0] + wi01 * z[1] + wi02 * z[2]), ds[1] * (cf * z[1] - sf * z[2]),
-             ds[2] * (wi21 * z[1] + wi22 * z[2]))
+        Wi_z = W_inv_times(w, z)
+        q = (ds[0] * Wi_z[0], ds[1] * Wi_z[1], ds[2] * Wi_z[2])  # D_eta W^-1 z_omega
+        cf, sf, ct, st = w[0], w[1], w[2], w[3]  # k_eta W q, k_eta in W's entries
         damp = (k_eta * q[0] - k_eta * st * q[2], k_eta * cf * q[1] + k_eta * (sf * ct) * q[2],
                 k_eta * -sf * q[1] + k_eta * (cf * ct) * q[2])
-    W_x = (x[0] - st * x[2], cf * x[1] + sf * ct * x[2], -sf * x[1] + cf * ct * x[2])
+    W_x = W_times(w, x)
     b0 = Wd_sigma[0] + W_x[0] - damp[0]  # omega_bar_d, eq. 4.35
     b1 = Wd_sigma[1] + W_x[1] - damp[1]
     b2 = Wd_sigma[2] + W_x[2] - damp[2]
     Y = regressor_entries(omega, (b0, b1, b2))  # Phi(omega) + Psi(omega_bar_d), eq. 4.36
     YJ = regressor_times(Y, xc[XC_JV : XC_JV + 6])
-    # W^-T s_eta
-    v0 = s[0]
-    v1 = wi01 * s[0] + cf * s[1] + wi21 * s[2]
-    v2 = wi02 * s[0] - sf * s[1] + wi22 * s[2]
-    tau = (-k_omega * z[0] - v0 + YJ[0] - xc[XC_DT],  # eq. 4.41
-           -k_omega * z[1] - v1 + YJ[1] - xc[XC_DT + 1],
-           -k_omega * z[2] - v2 + YJ[2] - xc[XC_DT + 2])
+    v = W_inv_T_times(w, s)  # W^-T s_eta
+    tau = (-k_omega * z[0] - v[0] + YJ[0] - xc[XC_DT],  # eq. 4.41
+           -k_omega * z[1] - v[1] + YJ[1] - xc[XC_DT + 1],
+           -k_omega * z[2] - v[2] + YJ[2] - xc[XC_DT + 2])
     YTz = regressor_t_times(Y, z)
     g = P_GAMMA
     J_v_hat_dot = (-p[g] * YTz[0], -p[g + 1] * YTz[1], -p[g + 2] * YTz[2],  # eq. 4.43

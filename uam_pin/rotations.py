@@ -13,6 +13,12 @@ Two kinds of helpers live here, one implementation each:
   :func:`vec3` (three entries of a row), :func:`add3`, :func:`sub3`, :func:`neg3`,
   :func:`scale3`, :func:`div3`, and :func:`mat_vec` / :func:`mat_t_vec` (a (3, 3)
   matrix given row-major as a 9-sequence, e.g. R_b^n of a state row);
+- the Euler-rate map W(eta) of eq. 2.4 (omega = W(eta) eta_dot) as compiled tuple
+  kernels on the trigonometry :func:`euler_trig` of (phi, theta), computed once per
+  state: :func:`W_times`, :func:`W_inv_times` (eta_dot = W^-1 omega),
+  :func:`W_inv_T_times`, :func:`W_dot_times`, and the yaw row m(eta) = e3^T W^-1
+  (:func:`W_inv_row3`, with its rate :func:`W_inv_row3_dot`). ``uam_pin.frames.W_of_eta``
+  and ``W_dot_of_eta`` are the NumPy matrices of the same formulas;
 - NumPy helpers on arrays: :func:`skew`, :func:`vee`, :func:`cross`,
   :func:`wrap_angle`, :func:`wrap_angles`, :func:`R_from_euler_zyx` (eq. 2.2) and
   its inverse :func:`euler_zyx_from_R`.
@@ -43,6 +49,13 @@ __all__ = [
     "div3",
     "mat_vec",
     "mat_t_vec",
+    "euler_trig",
+    "W_times",
+    "W_inv_times",
+    "W_inv_T_times",
+    "W_dot_times",
+    "W_inv_row3",
+    "W_inv_row3_dot",
     "wrap",
     "wrap_angle",
     "wrap_angles",
@@ -199,6 +212,73 @@ def euler_zyx(r00, r10, r20, r21, r22):
         math.atan2(-r20, math.sqrt(r21 * r21 + r22 * r22)),
         math.atan2(r10, r00),
     )
+
+
+@njit(cache=True)
+def euler_trig(phi, theta):
+    """(c_phi, s_phi, c_theta, s_theta, t_theta) of roll and pitch [rad]: the trigonometry
+    the W(eta) kernels below take (``w``), computed once per state."""
+    return math.cos(phi), math.sin(phi), math.cos(theta), math.sin(theta), math.tan(theta)
+
+
+@njit(cache=True)
+def W_times(w, x):
+    """W(eta) x of eq. 2.4 (omega = W eta_dot), 3-tuple; ``w = euler_trig(phi, theta)``.
+
+    ``W = [[1, 0, -s_theta], [0, c_phi, s_phi c_theta], [0, -s_phi, c_phi c_theta]]``.
+    """
+    cf, sf, ct, st = w[0], w[1], w[2], w[3]
+    return (x[0] - st * x[2], cf * x[1] + sf * ct * x[2], -sf * x[1] + cf * ct * x[2])
+
+
+@njit(cache=True)
+def W_inv_times(w, x):
+    """W(eta)^-1 x (eta_dot = W^-1 omega, eq. 4.3c), 3-tuple; singular at theta = +-pi/2.
+
+    ``W^-1 = [[1, s_phi t_theta, c_phi t_theta], [0, c_phi, -s_phi],
+    [0, s_phi / c_theta, c_phi / c_theta]]``.
+    """
+    cf, sf, ct, tt = w[0], w[1], w[2], w[4]
+    return (x[0] + sf * tt * x[1] + cf * tt * x[2], cf * x[1] - sf * x[2],
+            sf / ct * x[1] + cf / ct * x[2])
+
+
+@njit(cache=True)
+def W_inv_T_times(w, x):
+    """W(eta)^-T x, 3-tuple (the W^-T of eqs. 4.41 and 5.41)."""
+    cf, sf, ct, tt = w[0], w[1], w[2], w[4]
+    return (x[0], sf * tt * x[0] + cf * x[1] + sf / ct * x[2],
+            cf * tt * x[0] - sf * x[1] + cf / ct * x[2])
+
+
+@njit(cache=True)
+def W_dot_times(w, eta_dot, x):
+    """(d/dt W(eta)) x along eta_dot (eq. 2.49), 3-tuple.
+
+    ``W_dot = [[0, 0, -c_theta theta_dot], [0, -s_phi phi_dot, c_phi c_theta phi_dot -
+    s_phi s_theta theta_dot], [0, -c_phi phi_dot, -s_phi c_theta phi_dot - c_phi s_theta
+    theta_dot]]``.
+    """
+    cf, sf, ct, st = w[0], w[1], w[2], w[3]
+    dphi, dtheta = eta_dot[0], eta_dot[1]
+    return (-ct * dtheta * x[2],
+            -sf * dphi * x[1] + (cf * ct * dphi - sf * st * dtheta) * x[2],
+            -cf * dphi * x[1] + (-sf * ct * dphi - cf * st * dtheta) * x[2])
+
+
+@njit(cache=True)
+def W_inv_row3(w):
+    """m(eta) = e3^T W(eta)^-1 = (0, s_phi / c_theta, c_phi / c_theta): psi_dot = m . omega."""
+    return (0.0, w[1] / w[2], w[0] / w[2])
+
+
+@njit(cache=True)
+def W_inv_row3_dot(w, eta_dot):
+    """d/dt m(eta) along eta_dot, 3-tuple (the e3^T d(W^-1)/dt of eq. 5.74)."""
+    cf, sf, ct, st = w[0], w[1], w[2], w[3]
+    phi_dot, theta_dot = eta_dot[0], eta_dot[1]
+    return (0.0, (cf * phi_dot * ct + sf * st * theta_dot) / (ct * ct),
+            (-sf * phi_dot * ct + cf * st * theta_dot) / (ct * ct))
 
 
 def euler_zyx_from_R(R) -> np.ndarray:

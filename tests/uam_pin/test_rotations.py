@@ -67,11 +67,37 @@ def test_tuple_algebra_is_the_numpy_formula():
         assert np.allclose(by_rows, M @ a, atol=1e-14) and np.allclose(by_cols, M.T @ a, atol=1e-14)
 
 
+def test_euler_rate_kernels_are_the_matrices_of_frames():
+    """W x, W^-1 x, W^-T x, W_dot x and m = e3^T W^-1 (with its rate) are the products
+    with uam_pin.frames' W_of_eta / W_dot_of_eta (eq. 2.4) to round-off."""
+    from uam_pin.frames import W_dot_of_eta, W_of_eta
+
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        eta, eta_dot, x = rng.uniform(-1.4, 1.4, 3), rng.normal(size=3), rng.normal(size=3)
+        w = rot.euler_trig(eta[0], eta[1])
+        W, W_dot = W_of_eta(eta), W_dot_of_eta(eta, eta_dot)
+        W_inv = np.linalg.inv(W)
+        np.testing.assert_allclose(rot.W_times(w, x), W @ x, rtol=0, atol=1e-14)
+        np.testing.assert_allclose(rot.W_inv_times(w, x), W_inv @ x, rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(rot.W_inv_T_times(w, x), W_inv.T @ x, rtol=1e-12,
+                                   atol=1e-12)
+        np.testing.assert_allclose(rot.W_dot_times(w, eta_dot, x), W_dot @ x, rtol=0,
+                                   atol=1e-14)
+        np.testing.assert_allclose(rot.W_inv_row3(w), W_inv[2], rtol=1e-12, atol=1e-12)
+        h = 1e-6  # d/dt m along eta_dot, by central differences
+        m_dot = (np.linalg.inv(W_of_eta(eta + h * eta_dot))[2]
+                 - np.linalg.inv(W_of_eta(eta - h * eta_dot))[2]) / (2 * h)
+        np.testing.assert_allclose(rot.W_inv_row3_dot(w, eta_dot), m_dot, rtol=1e-6,
+                                   atol=1e-6)
+
+
 def test_compiled_equals_python_bitwise():
     """The kernels give the same bits with numba and as plain Python (UAM_NO_JIT=1)."""
     rng = np.random.default_rng(3)
     for name in ("wrap", "euler_zyx", "cross3", "dot3", "add3", "sub3", "neg3", "scale3",
-                 "div3", "mat_vec", "mat_t_vec"):
+                 "div3", "mat_vec", "mat_t_vec", "euler_trig", "W_times", "W_inv_times",
+                 "W_inv_T_times", "W_dot_times", "W_inv_row3", "W_inv_row3_dot"):
         fn = getattr(rot, name)
         py = getattr(fn, "py_func", fn)
         for _ in range(300):
@@ -89,6 +115,12 @@ def test_compiled_equals_python_bitwise():
                 args = (a, float(rng.normal()))
             elif name.startswith("mat"):
                 args = (tuple(rng.normal(size=9)), a)
+            elif name == "euler_trig":
+                args = tuple(float(v) for v in rng.uniform(-1.5, 1.5, 2))
+            elif name.startswith("W_"):
+                w = rot.euler_trig(*rng.uniform(-1.5, 1.5, 2))
+                args = {"W_dot_times": (w, a, tuple(rng.normal(size=3))), "W_inv_row3": (w,),
+                        "W_inv_row3_dot": (w, a)}.get(name, (w, a))
             else:
                 args = (a, tuple(rng.normal(size=3)))
             assert fn(*args) == py(*args), name
