@@ -1,6 +1,6 @@
 """AKBSC: backstepping with every parameter and disturbance known (the benchmark of Sec. 5.6).
 
-"All Known Backstepping Control": the law of ``backstepping_common.known_model_law``
+"All Known Backstepping Control": the law of ``known_model.known_model_law``
 (the ABSC structure of Sec. 5.2-5.3 without adaptation, with an algebraic, exact
 omega_d_dot) fed with the **true** mass, inertia J_eta_eta and coupling
 disturbances d_f, d_tau.
@@ -37,11 +37,11 @@ State ``xc = [u, proj_u_time]`` (and, with T > 0, the filtered d_f (3), d_tau (3
 with u(0) = m_nominal g. Gains: k1, k2, k3, k4, k_psi1 of Table 5.1, and
 ``truth_lowpass_s`` [s] (a gain so that ``FULL_SIMULATOR_GAINS`` can set it).
 
-Kernels (issue 12): :func:`_law` (per vehicle, compiled; ``backstepping_common.
+Kernels (issue 12): :func:`_law` (per vehicle, compiled; ``known_model.
 known_model_law`` on the model of :func:`_model`), batch :func:`evaluate`, :func:`project`,
 :func:`lyapunov` (``BATCH_LAW``); the ``AKBSC`` object is their K = 1 view. Parameter
 row (``AKBSC.params``, (23,) float64): the baselines' head ``KM_*`` of
-``backstepping_common`` (columns 0:20), then ``20 d_f_max`` [m/s^2], ``21 d_tau_max``
+``known_model`` (columns 0:20), then ``20 d_f_max`` [m/s^2], ``21 d_tau_max``
 [N m], ``22 truth_lowpass_s`` [s] (0 = no filter).
 """
 
@@ -49,7 +49,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.backstepping_common import (
+from controllers.base import BatchLaw
+from controllers.known_model import (
     KM_PROJECTION,
     KM_SIZE,
     KnownModelController,
@@ -57,7 +58,6 @@ from controllers.backstepping_common import (
     known_model_project,
     known_model_step,
 )
-from controllers.base import BatchLaw
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
 from uam_pin.rotations import vec3

@@ -1,7 +1,7 @@
 """DOBSC: backstepping with a disturbance observer and mis-known parameters (Sec. 5.6).
 
 The thesis cites its DOBSC ([1]) without equations; this is our design. The
-vehicle law is ``backstepping_common.known_model_law`` (the Sec. 5.2-5.3
+vehicle law is ``known_model.known_model_law`` (the Sec. 5.2-5.3
 structure with a fixed model and algebraic omega_d_dot) with the model
 
     a_c = 1 / ((1 - mass_error) m_nominal),   J_c = (1 - inertia_error) J_nominal,
@@ -63,7 +63,7 @@ State ``xc = [u, proj_u_time, v_hat (3), d_f_hat (3), omega_hat (3), d_tau_hat (
 Kernels (issue 12): :func:`_law` (per vehicle, compiled: the law and the observer),
 batch :func:`evaluate`, :func:`project`, :func:`lyapunov` (``BATCH_LAW``); the ``DOBSC``
 object is their K = 1 view. Parameter row (``DOBSC.params``, (43,) float64): the
-baselines' head ``KM_*`` of ``backstepping_common`` (columns 0:20), then ``20 w_f``,
+baselines' head ``KM_*`` of ``known_model`` (columns 0:20), then ``20 w_f``,
 ``21 w_tau`` [rad/s], ``22 a_c`` [1/kg], ``23:32 J_c``, ``32:41 J_c^-1`` (row-major),
 ``41 d_f_max`` [m/s^2], ``42 d_tau_max`` [N m].
 """
@@ -72,19 +72,18 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.backstepping_common import (
+from controllers.backstepping_common import GRAVITY, rotation_of
+from controllers.base import BatchLaw
+from controllers.bounds import project_box3
+from controllers.known_model import (
     BASELINE_GAINS,
-    GRAVITY,
     KM_PROJECTION,
     KM_SIZE,
     KnownModelController,
     known_model_lyapunov_of,
     known_model_project,
     known_model_step,
-    rotation_of,
 )
-from controllers.base import BatchLaw
-from controllers.bounds import project_box3
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
 from uam_pin.rotations import cross3, mat_vec, sub3, vec3

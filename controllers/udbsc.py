@@ -1,7 +1,7 @@
 """UDBSC: backstepping with known parameters and the disturbance left uncompensated (Sec. 5.6).
 
 "Unknown Disturbance Backstepping Control": the law of
-``backstepping_common.known_model_law`` with the true mass and inertia but
+``known_model.known_model_law`` with the true mass and inertia but
 ``d_f = d_tau = 0`` in the model. By default the parameters come from the truth
 channel (``parameters="truth"``, ``needs_truth = True``: only m and J are read,
 never d_f or d_tau); ``parameters="nominal"`` uses m_nominal, J_nominal instead
@@ -17,7 +17,7 @@ of Table 5.1.
 Kernels (issue 12): :func:`_law` (per vehicle, compiled), batch :func:`evaluate`,
 :func:`project`, :func:`lyapunov` (``BATCH_LAW``); the ``UDBSC`` object is their K = 1
 view. Parameter row (``UDBSC.params``, (21,) float64): the baselines' head ``KM_*`` of
-``backstepping_common`` (columns 0:20), then ``20 use_truth`` (1: m, J from the truth
+``known_model`` (columns 0:20), then ``20 use_truth`` (1: m, J from the truth
 row; 0: m_nominal, J_nominal of the head).
 """
 
@@ -25,7 +25,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.backstepping_common import (
+from controllers.base import BatchLaw
+from controllers.known_model import (
     KM_J_NOMINAL,
     KM_M_NOMINAL,
     KM_SIZE,
@@ -34,7 +35,6 @@ from controllers.backstepping_common import (
     known_model_project,
     known_model_step,
 )
-from controllers.base import BatchLaw
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
 from uam_pin.types import CMD_SIZE, TRUTH_J, TRUTH_M
