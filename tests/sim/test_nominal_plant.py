@@ -154,8 +154,9 @@ def test_bad_inputs():
         simulate_nominal(ConstantCommand(), hover_ref, a=1.0, J=np.eye(3), d_f=np.zeros(3),
                          d_tau=np.zeros(3), p0=np.zeros(3), t_final=1.0, dt=-0.1)
 
-    class NoForce(Controller):
-        pass
+    class NoForce(Controller):  # a state-feedback law without force_command
+        def output(self, t, xc, y, r, truth=None):
+            return ConstantCommand().output(t, xc, y, r, truth)
 
     with pytest.raises(InputError, match="force_command"):
         simulate_translational(NoForce(), hover_ref, a=1.0, d_f=np.zeros(3), p0=np.zeros(3),
