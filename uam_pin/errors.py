@@ -1,4 +1,24 @@
-"""Error types. Every error names the file, link, joint or key and how to fix it."""
+"""Every error type of uam-pin, in one place. Each names the file, link, joint or key, and the fix.
+
+All share ``UamError`` (the CLI prints any of them as one line and exits 2) and the
+builtin that fits. Which layer raises which:
+
+- ``uam_pin`` (the model): ``UrdfError``, ``UnknownArmError``, ``MountError``,
+  ``ThrustToWeightError`` while composing and validating a UAM; ``InputError`` for
+  an API argument of the wrong size or not finite (``uam_pin.checks``);
+  ``ConventionError`` for an undefined frame conversion (ZYX Euler at gimbal lock).
+- ``controllers``: ``ConfigError`` for a bad gain, option or controller name;
+  ``InputError`` for a measurement or reference of the wrong shape.
+- ``sim``: ``ConfigError`` for a bad run-config key, scenario or reference
+  (``SweepSpecError`` for a sweep spec); ``InputError`` for a bad API argument
+  (the nominal plant, the replay); ``IKError`` (``sim.kinematics.ik``) for an
+  unreachable target; ``VisionError`` (``sim.vision``) for a bad camera, target
+  or feature input; ``RunFolderError`` (``sim.io.run_folder``) for a folder that
+  is not a run or cannot be read.
+
+Physical failure (divergence, a lost target, an interrupted run) is never an
+error: it is the ``status`` of the run (``sim.core.status.RunStatus``).
+"""
 
 from __future__ import annotations
 
@@ -11,6 +31,10 @@ __all__ = [
     "ConventionError",
     "ThrustToWeightError",
     "ConfigError",
+    "SweepSpecError",
+    "IKError",
+    "VisionError",
+    "RunFolderError",
 ]
 
 
@@ -47,3 +71,19 @@ class ThrustToWeightError(UamError, ValueError):
 
 class ConfigError(UamError, ValueError):
     """A run configuration has an unknown key or an invalid value (names the key)."""
+
+
+class SweepSpecError(ConfigError):
+    """A sweep spec is malformed (the message names the file and the key)."""
+
+
+class IKError(UamError, ValueError):
+    """The IK target is unreachable within the joint limits (or the UAM has no arm/EE)."""
+
+
+class VisionError(InputError):
+    """A camera, target or feature input is invalid (names the value and the fix)."""
+
+
+class RunFolderError(UamError, ValueError):
+    """A folder is not a uam run folder, or cannot be written."""
