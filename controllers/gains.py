@@ -1,8 +1,9 @@
 """Validation of controller gain dictionaries (shared by every controller).
 
 Every controller takes ``gains: dict | None`` whose keys override its defaults
-(SIM_API.md § Controllers). ``resolve_gains`` merges the overrides into the
-defaults and rejects, with a ``ConfigError`` naming the key and how to fix it:
+(a run config's ``[gains]`` table, ``uam run --set gains.KEY=VALUE``). ``resolve_gains``
+merges the overrides into the defaults and rejects, with a ``ConfigError`` naming the
+key and how to fix it:
 
 - a key the controller does not know (typos such as ``"kx"`` for ``"k_x"``),
 - a value that is not a real number or array of them (strings, bools, None),

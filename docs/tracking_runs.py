@@ -27,8 +27,8 @@ from test_ioabsc_convergence import A_TRUE, D_F, D_TAU, J_TRUE, M_TRUE, P0  # no
 from controllers.absc import ABSC  # noqa: E402
 from controllers.absc_modified import ABSCModified  # noqa: E402
 from controllers.ioabsc import IOABSC  # noqa: E402
-from sim.nominal_plant import simulate_nominal, simulate_translational  # noqa: E402
-from sim.references import Figure8  # noqa: E402
+from sim.plants.nominal import simulate_nominal, simulate_translational  # noqa: E402
+from sim.references.vehicle import Figure8  # noqa: E402
 from uam_pin.frames import euler_zyx_from_R  # noqa: E402
 from uam_pin.types import VehicleState  # noqa: E402
 

@@ -1,39 +1,65 @@
-"""One run end to end: config -> build -> simulate -> run folder (DESIGN.md § Results)."""
+"""One run end to end, for every scenario: config -> flight -> run folder.
+
+:func:`execute` is the one pipeline (state feedback and IBVS alike, see
+``sim.app.flights``). Bad inputs raise before anything is written. Then, with
+SIGINT and SIGTERM turned into a stop request (``sim.app.signals``), it writes
+(DESIGN.md § Results on disk), each file atomically:
+
+1. ``config.toml``, the fully resolved config;
+2. ``result.npz`` once the flight ends: completed, diverged, target lost or interrupted;
+3. ``summary.json`` with ``outputs_pending`` (the plots and the replay asked for);
+4. ``plots/*.png`` and ``replay.html`` (a stop request skips what is left);
+5. ``summary.json`` again, without the pending list (or with what was skipped).
+
+So a folder with a summary.json is always a valid run, and an interrupted one says
+so (``status = interrupted``); :attr:`RunOutcome.signum` tells the caller which
+signal it was (``uam`` exits with 128 + signum).
+"""
 
 from __future__ import annotations
 
-import sys
-import time
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
-from sim.build import build
-from sim.config import RunConfig
-from sim.metrics import tracking_metrics
-from sim.results import manifest, prepare_out_dir, write_atomic, write_npz, write_summary
+from sim.app.flights import Flight, flight_for
+from sim.app.signals import stop_on_signals
+from sim.core.status import RunStatus
+from sim.io.run_folder import (
+    SCHEMA_VERSION,
+    manifest,
+    prepare_out_dir,
+    write_atomic,
+    write_npz,
+    write_summary,
+)
+from sim.scenarios.config import RunConfig, load_config_file
+from sim.scenarios.registry import scenario_config
+from sim.viz.replay import write_replay_html
 
 __all__ = ["RunOutcome", "default_out_dir", "resolve_config", "execute"]
 
 
 @dataclass
 class RunOutcome:
-    """Where a run went and how it ended."""
+    """Where a run went and how it ended.
+
+    Attributes:
+        signum: the signal that stopped the run (SIGINT 2, SIGTERM 15), 0 if none.
+    """
 
     out_dir: Path
-    status: str
+    status: RunStatus
     reason: str
     metrics: dict
     wall_time_s: float
+    signum: int = 0
 
 
 def resolve_config(
     scenario: str | None, overrides: dict, config_file: str | None, sets: dict | None = None
 ) -> RunConfig:
     """Scenario defaults, then a config file, then command-line overrides, then ``--set``."""
-    from sim.config import load_config_file
-    from sim.scenarios import scenario_config
-
     data: dict = {}
     if config_file is not None:
         data = load_config_file(config_file)
@@ -43,8 +69,6 @@ def resolve_config(
                 **scenario_config(scenario),
                 **{k: v for k, v in data.items() if k != "scenario"},
             }
-        elif "scenario" in data and scenario is None:
-            pass
     else:
         source = "config"
         data = scenario_config(scenario or "hover")
@@ -63,37 +87,6 @@ def default_out_dir(cfg: RunConfig) -> Path:
     return Path("runs") / f"{cfg['scenario']}-{cfg['controller']}-{cfg['arm']}-{stamp}"
 
 
-class _Progress:
-    """A tqdm bar that appears only once a run has taken more than ~2 s of wall time."""
-
-    def __init__(self, duration: float, enabled: bool):
-        self.bar = None
-        self.enabled = enabled
-        self.duration = duration
-        self.started = time.perf_counter()
-
-    def __call__(self, fraction: float) -> None:
-        if not self.enabled:
-            return
-        if self.bar is None:
-            if time.perf_counter() - self.started < 2.0:
-                return
-            from tqdm import tqdm
-
-            self.bar = tqdm(
-                total=round(self.duration, 3),
-                unit="sim s",
-                file=sys.stderr,
-                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
-            )
-        self.bar.update(round(fraction * self.duration, 3) - self.bar.n)  # honours mininterval
-
-    def close(self) -> None:
-        if self.bar is not None:
-            self.bar.update(self.bar.total - self.bar.n)
-            self.bar.close()
-
-
 def execute(
     cfg: RunConfig,
     out_dir: Path | None = None,
@@ -103,74 +96,81 @@ def execute(
     progress: bool = True,
     live=None,
 ) -> RunOutcome:
-    """Build, simulate and write the run folder; never leaves a half-written file.
-
-    Bad inputs raise before anything is written; divergence and Ctrl-C end the run
-    with ``status`` "diverged" / "interrupted" and a valid folder.
+    """Validate, fly and write the run folder (module docstring); never a half-written file.
 
     Args:
+        cfg: a validated run config.
+        out_dir: the run folder (default :func:`default_out_dir`).
+        plots, replay: write ``plots/`` and ``replay.html``.
+        progress: a progress bar on stderr.
         live: optional factory ``live(setup) -> callable(t, q, extras)`` for a live
-            view (``sim.live.LiveView``), called at the recording rate.
-    """
-    from sim.ibvs_run import execute_ibvs, is_ibvs
+            view of a state-feedback run (``sim.viz.live.LiveView``).
 
-    if is_ibvs(cfg):
-        return execute_ibvs(cfg, out_dir, plots=plots, replay=replay)
-    setup = build(cfg)  # all validation happens here, before any output
-    out_dir = prepare_out_dir(out_dir or default_out_dir(cfg))
-    config_toml = cfg.to_toml()
-    write_atomic(out_dir / "config.toml", config_toml)
-    bar = _Progress(cfg["duration"], progress)
-    view = live(setup) if live is not None else None
-    if view is not None and hasattr(view, "url"):
-        print(f"live view: {view.url}", flush=True)
-    try:
-        result = setup.simulator.run(setup.q0, setup.v0, cfg["duration"], progress=bar, live=view)
-    finally:
-        bar.close()
-        if view is not None and hasattr(view, "close"):
-            view.close()
-    write_npz(out_dir / "result.npz", result.arrays)
-    metrics = tracking_metrics(result.arrays, cfg["settle_time"], result.wall_time_s)
+    Raises:
+        UamError subclasses for bad inputs, before any output.
+    """
+    flight_plan = flight_for(cfg)
+    with stop_on_signals() as stop:
+        out_dir = prepare_out_dir(out_dir or default_out_dir(cfg))
+        config_toml = cfg.to_toml()
+        write_atomic(out_dir / "config.toml", config_toml)
+        flight = flight_plan.fly(progress=progress, live=live)
+        write_npz(out_dir / "result.npz", flight.arrays)
+        summary = _summary(cfg, config_toml, flight)
+        pending = [name for name, asked in (("plots", plots), ("replay", replay)) if asked]
+        if len(flight.arrays["t"]) < 2:
+            pending = []  # nothing to draw
+        if pending:
+            write_summary(out_dir / "summary.json", {**summary, "outputs_pending": pending})
+        left = _write_outputs(flight, out_dir, pending, summary, stop)
+        if left:
+            summary["outputs_pending"] = left
+        write_summary(out_dir / "summary.json", summary)
+        signum = stop.signum
+    return RunOutcome(
+        out_dir, flight.status, flight.reason, flight.metrics, flight.wall_time_s, signum
+    )
+
+
+def _summary(cfg: RunConfig, config_toml: str, flight: Flight) -> dict:
+    """summary.json: status, metrics, the UAM, the manifest and the flight's own entries."""
+    uam = flight.uam
     summary = {
-        "status": result.status,
-        "reason": result.reason,
-        "t_end_s": result.t_end,
-        "metrics": metrics,
-        "events": result.events,
-        "scene": setup.scene,
+        "schema_version": SCHEMA_VERSION,
+        "status": flight.status,
+        "reason": flight.reason,
+        "metrics": flight.metrics,
         "uam": {
-            "name": setup.uam.name,
-            "total_mass_kg": setup.uam.total_mass,
-            "n_arm": setup.uam.n_arm,
-            "arm_joint_names": setup.uam.arm_joint_names,
+            "name": uam.name,
+            "total_mass_kg": uam.total_mass,
+            "n_arm": uam.n_arm,
+            "arm_joint_names": uam.arm_joint_names,
         },
         "scenario": cfg["scenario"],
         "controller": cfg["controller"],
-        "manifest": manifest(config_toml, setup.uam.urdf, cfg["seed"]),
+        "manifest": manifest(config_toml, uam.urdf, cfg["seed"]),
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "extras": {},
     }
-    summary["extras"] = _extras(result, setup, out_dir, plots, replay, summary)
-    write_summary(out_dir / "summary.json", summary)  # the manifest goes last
-    return RunOutcome(out_dir, result.status, result.reason, metrics, result.wall_time_s)
+    summary.update(flight.summary)
+    return summary
 
 
-def _extras(result, setup, out_dir: Path, plots: bool, replay: bool, summary: dict) -> dict:
-    """Plots and the replay; a failure here is recorded, the run stays valid."""
-    extras: dict = {}
-    title = f"{setup.uam.name}"
-    if plots and result.arrays["t"].shape[0] > 1:
-        from sim.plots import make_plots
-
-        extras["plots"] = [p.name for p in make_plots(result.arrays, out_dir / "plots", title)]
-    if replay and result.arrays["t"].shape[0] > 1:
+def _write_outputs(flight: Flight, out_dir: Path, pending: list[str], summary: dict, stop):
+    """Plots, then the replay, into ``summary['extras']``; a failure of either is recorded
+    there and the run stays valid. Returns the outputs left unwritten by a stop request."""
+    extras = summary["extras"]
+    for k, name in enumerate(pending):
+        if stop:
+            return pending[k:]
         try:
-            from sim.replay import write_replay_html
-
-            path = write_replay_html(
-                setup.uam, result.arrays, out_dir / "replay.html", summary=summary
-            )
-            extras["replay"] = Path(path).name if path else "replay.html"
-        except Exception as exc:  # noqa: BLE001 - the replay must not void the run
-            extras["replay_error"] = f"{type(exc).__name__}: {exc}"
-    return extras
+            if name == "plots":
+                extras["plots"] = [p.name for p in flight.plot(out_dir / "plots")]
+            else:
+                path = write_replay_html(
+                    flight.uam, flight.arrays, out_dir / "replay.html", summary=summary
+                )
+                extras["replay"] = Path(path).name
+        except Exception as exc:  # noqa: BLE001 - an output must not void the run
+            extras[f"{name}_error"] = f"{type(exc).__name__}: {exc}"
+    return []

@@ -1,4 +1,8 @@
-"""The ``uam`` command line. Entry points stay thin: they parse, then call the library."""
+"""The ``uam`` command line. Entry points stay thin: they parse, then call the library.
+
+``uam model`` is here; every other subcommand registers itself from its module of
+``sim.cli`` (run, scenarios, show, replay, home, compare, sweep, bench).
+"""
 
 from __future__ import annotations
 
@@ -6,6 +10,9 @@ import argparse
 import sys
 from pathlib import Path
 
+from sim.cli import bench, compare, home, replay, run, sweep
+from sim.io.run_folder import write_atomic
+from uam_pin import UAM
 from uam_pin.errors import UamError
 
 __all__ = ["main", "build_parser"]
@@ -31,8 +38,6 @@ def _add_uam_options(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_model(args) -> int:
-    from uam_pin import UAM
-
     uam = UAM.load(
         vehicle=args.vehicle,
         arm=args.arm if args.arm is not None else "thesis",
@@ -41,10 +46,7 @@ def _cmd_model(args) -> int:
     print(uam.summary())
     if args.save:
         text = uam.dynamics_urdf() if args.dynamics_only else uam.urdf
-        out = Path(args.save)
-        tmp = out.with_name(out.name + ".tmp")
-        tmp.write_text(text)
-        tmp.replace(out)
+        out = write_atomic(Path(args.save), text)
         kind = "dynamics-only URDF" if args.dynamics_only else "URDF"
         print(f"wrote the composed {kind} to {out}")
     return 0
@@ -75,16 +77,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_model)
 
-    for register in _registrars():
-        register(sub)
+    for module in (run, replay, home, compare, sweep, bench):
+        module.register(sub)
     return parser
-
-
-def _registrars():
-    """Subcommands defined in other modules (simulation, replay, ...)."""
-    from sim import commands
-
-    return commands.REGISTRARS
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from uam_pin.checks import vector
 from uam_pin.errors import ConfigError
 
 __all__ = [
@@ -62,15 +63,6 @@ def mass_factor_eq_4_30(t: float) -> float:
     return 1.0 + 0.5 * math.sin(2.0 * math.pi * t / 6.0)
 
 
-def _vec3(name: str, value) -> np.ndarray:
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.shape == (1,):
-        arr = np.repeat(arr, 3)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{name}: expected a finite scalar or 3-vector, got {value!r}")
-    return arr
-
-
 @dataclass
 class Disturbance:
     """External wrench and vehicle-mass variation as functions of time.
@@ -96,8 +88,10 @@ class Disturbance:
     name: str = "custom"
 
     def __post_init__(self) -> None:
-        self.f_ext_ned = _vec3("f_ext_ned", self.f_ext_ned)
-        self.tau_ext_frd = _vec3("tau_ext_frd", self.tau_ext_frd)
+        self.f_ext_ned = vector("f_ext_ned", self.f_ext_ned, 3, error=ConfigError, scalar=True)
+        self.tau_ext_frd = vector(
+            "tau_ext_frd", self.tau_ext_frd, 3, error=ConfigError, scalar=True
+        )
         if self.d_f_accel is not None or self.mass_factor is not None:
             for key in ("total_mass", "vehicle_mass"):
                 val = getattr(self, key)

@@ -17,36 +17,16 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from sim.actuators import MotorLag
-from sim.integrator import rk4_step_aug
+from sim.core.actuators import MotorLag
+from sim.core.integrators import rk4_step_aug
+from sim.core.interrupt import STOP
+from sim.core.payload import PayloadEvents
+from sim.core.recorder import Recorder
+from sim.core.status import RunStatus
 from uam_pin.frames import T_FLIP, vehicle_state_from_pin
-from uam_pin.rotations import cross, euler_zyx_from_R
 from uam_pin.types import ArmState, Truth
 
-__all__ = ["Simulator", "SimResult", "PayloadEvents"]
-
-
-@dataclass
-class PayloadEvents:
-    """A payload picked at ``grasp_time`` and released at ``release_time`` [s].
-
-    Attributes:
-        mass, inertia_com: the payload's mass [kg] and inertia (3, 3) [kg m^2].
-        com_in_ee: payload centre in the end-effector frame while held [m].
-        com_rotation_in_ee: (3, 3) payload axes in the end-effector frame.
-        start_pose_world: (7,) pose [xyz, quat xyzw] before the grasp (on table 1).
-        rest_height_world: height [m] of the payload centre when resting after the
-            release (on table 2); x, y and yaw are kept from the release pose.
-    """
-
-    grasp_time: float
-    release_time: float
-    mass: float
-    inertia_com: np.ndarray
-    com_in_ee: np.ndarray
-    com_rotation_in_ee: np.ndarray
-    start_pose_world: np.ndarray
-    rest_height_world: float
+__all__ = ["Simulator", "SimResult"]
 
 
 @dataclass
@@ -54,7 +34,7 @@ class SimResult:
     """What a run produced: arrays at the output rate, status and timing."""
 
     arrays: dict[str, np.ndarray]
-    status: str  # completed | diverged | interrupted
+    status: RunStatus
     reason: str = ""
     t_end: float = 0.0
     wall_time_s: float = 0.0
@@ -69,9 +49,9 @@ class Simulator:
         uam: the ``uam_pin.UAM`` plant.
         controller: a vehicle controller (``controllers.base.Controller``).
         reference: callable t -> ``Reference``.
-        mixer: ``sim.actuators.Mixer``.
+        mixer: ``sim.core.actuators.Mixer``.
         arm_controller, arm_reference: joint controller and t -> (alpha_d, ad_dot, ad_ddot).
-        disturbance: ``sim.disturbances.Disturbance`` or None.
+        disturbance: ``sim.core.disturbances.Disturbance`` or None.
         dt, control_dt: physics and control periods [s].
         mode: "sampled" or "continuous"; integrator: "rk4" or "euler".
         output_rate: recording rate [Hz].
@@ -181,8 +161,12 @@ class Simulator:
         return np.asarray(tau, float), self.arm_controller.derivative(t, xa, state, aref)
 
     # ------------------------------------------------------------------ payload
-    def _grasp(self, q, v):
-        """Perfectly inelastic grasp of a payload at rest: v+ = M+^-1 M- v-."""
+    def grasp(self, q, v) -> np.ndarray:
+        """Attach the payload: a perfectly inelastic grasp of a body at rest.
+
+        Returns the velocity after it, ``v+ = M+^-1 M- v-`` (the generalized momentum
+        ``M v`` is kept). Called by the loop at ``payload.grasp_time``.
+        """
         p = self.payload
         M_before = pin.crba(self.model, self.data, q)
         M_before = np.triu(M_before) + np.triu(M_before, 1).T
@@ -194,7 +178,8 @@ class Simulator:
         self._payload_held = True
         return np.linalg.solve(M_after, M_before @ v)
 
-    def _release(self):
+    def release(self) -> None:
+        """Detach the payload (called by the loop at ``payload.release_time``)."""
         self.uam.detach_payload()
         self._base_inertia0 = pin.Inertia(self.model.inertias[1])
         self._payload_held = False
@@ -233,7 +218,7 @@ class Simulator:
         )
         n_xc = xc.shape[0]
         lag = None
-        rec = _Recorder(n_out, self.model.nq, self.model.nv, self.n_arm, self.payload is not None)
+        rec = Recorder(n_out, self.model.nq, self.model.nv, self.n_arm, self.payload is not None)
         if self.payload is not None:
             self._payload_rest_pose = np.array(self.payload.start_pose_world, float)
         events: list = []
@@ -241,7 +226,7 @@ class Simulator:
         alloc = self.mixer.allocate(0.0, np.zeros(3))
         tau_arm = np.zeros(self.n_arm)
         truth = None
-        status, reason = "completed", ""
+        status, reason = RunStatus.COMPLETED, ""
         k = 0
         t = 0.0
         started = time.perf_counter()
@@ -250,107 +235,107 @@ class Simulator:
         r_t = math.nan  # the time of the last reference evaluation
         continuous = self.mode == "continuous"
         ctrl_every = self.ctrl_every
-        try:
-            for k in range(n_steps + 1):
-                t = k * dt
-                if self.payload is not None:
-                    v = self._payload_events(t, q, v, events)
-                y = vehicle_state_from_pin(q, v)
-                a_out = None  # v_dot at (t, q, v) with this step's inputs, once recorded
-                if k % ctrl_every == 0 or continuous:
-                    if needs_truth:
-                        truth = self._last_truth or self.truth(t, q, v, np.zeros(self.model.nv))
-                    r, cmd = self._vehicle_command(t, xc, y, truth)
-                    r_t = t
-                    u_cmd, tau_cmd = float(cmd.u), np.asarray(cmd.tau_frd, float)
-                    tau_arm, xa_dot = self._arm_torque(t, xa, q, v)
-                    alloc = self.mixer.allocate(u_cmd, tau_cmd)
-                    if self.motor_time_constant > 0:
-                        if lag is None:
-                            lag = MotorLag(len(alloc.f), self.motor_time_constant, alloc.f)
-                        f = lag.step(alloc.f, self.control_dt)
-                        u_real, tau_real = self.mixer.wrench(f)
-                        alloc = type(alloc)(
-                            alloc.f_cmd, f.copy(), u_real, tau_real, alloc.saturated
-                        )
-                    if self.mode == "sampled" and k < n_steps:
-                        xc = xc + self.control_dt * self.controller.derivative(t, xc, y, r, truth)
-                        xc = self.controller.post_step(t, xc)
-                        if xa.shape[0]:
-                            xa = self.arm_controller.post_step(t, xa + self.control_dt * xa_dot)
-                if k % out_every == 0:
-                    a = a_out = self._accel(t, q, v, alloc.u, alloc.tau_frd, tau_arm)
-                    tr = self.truth(t, q, v, a)
-                    self._last_truth = tr
-                    if r_t != t:  # references are pure functions of t: reuse r(t)
-                        r = self.reference(t)
-                        r_t = t
-                    V = self._lyapunov(t, xc, y, r, tr)
-                    est = self.controller.estimates(xc)
-                    aref = None
-                    if self.arm_reference is not None:  # pure in t: reuse the control step's
-                        t_aref, aref_t = self._last_aref
-                        aref = (aref_t if t_aref == t else self.arm_reference(t))[0]
-                    payload_pose = None
-                    if self.payload is not None:
-                        payload_pose = self._payload_pose(
-                            q, "held" if self._payload_held else "rest"
-                        )
-                    ee = self._ee_world(q)
-                    rec.record(
-                        t,
-                        q,
-                        v,
-                        y,
-                        r,
-                        u_cmd,
-                        tau_cmd,
-                        alloc,
-                        tau_arm,
-                        aref,
-                        tr,
-                        est,
-                        V,
-                        ee,
-                        payload_pose,
-                        self._payload_held,
-                        a,
+        for k in range(n_steps + 1):
+            t = k * dt
+            if self.payload is not None:
+                v = self._payload_events(t, q, v, events)
+            y = vehicle_state_from_pin(q, v)
+            a_out = None  # v_dot at (t, q, v) with this step's inputs, once recorded
+            if k % ctrl_every == 0 or continuous:
+                if needs_truth:
+                    truth = self._last_truth or self.truth(t, q, v, np.zeros(self.model.nv))
+                r, cmd = self._vehicle_command(t, xc, y, truth)
+                r_t = t
+                u_cmd, tau_cmd = float(cmd.u), np.asarray(cmd.tau_frd, float)
+                tau_arm, xa_dot = self._arm_torque(t, xa, q, v)
+                alloc = self.mixer.allocate(u_cmd, tau_cmd)
+                if self.motor_time_constant > 0:
+                    if lag is None:
+                        lag = MotorLag(len(alloc.f), self.motor_time_constant, alloc.f)
+                    f = lag.step(alloc.f, self.control_dt)
+                    u_real, tau_real = self.mixer.wrench(f)
+                    alloc = type(alloc)(
+                        alloc.f_cmd, f.copy(), u_real, tau_real, alloc.saturated
                     )
-                    if live is not None:
-                        live(t, q, {"thrust": alloc.u})
-                if k == n_steps:
-                    break
-                if progress is not None and k % report_every == 0:
-                    progress(k / n_steps)
-                bad = self._diverged(q, v, xc)
-                if bad:
-                    status, reason = "diverged", f"{bad} at t = {t:.3f} s"
-                    break
-                if continuous:
-                    q, v, z = self._continuous_step(t, q, v, np.concatenate([xc, xa]))
-                    xc = self.controller.post_step(t + dt, z[:n_xc])
-                    xa = z[n_xc:]
+                if self.mode == "sampled" and k < n_steps:
+                    xc = xc + self.control_dt * self.controller.derivative(t, xc, y, r, truth)
+                    xc = self.controller.post_step(t, xc)
                     if xa.shape[0]:
-                        xa = self.arm_controller.post_step(t + dt, xa)
-                else:
-                    q, v = self._plant_step(t, q, v, alloc.u, alloc.tau_frd, tau_arm, a_out)
-                if needs_truth and k % ctrl_every == 0:
-                    # one control sample old: the truth of the last physics step
-                    a = self._accel(t, q, v, alloc.u, alloc.tau_frd, tau_arm)
-                    self._last_truth = self.truth(t + dt, q, v, a)
-        except KeyboardInterrupt:
-            status, reason = "interrupted", f"interrupted by the user at t = {t:.3f} s"
+                        xa = self.arm_controller.post_step(t, xa + self.control_dt * xa_dot)
+            if k % out_every == 0:
+                a = a_out = self._accel(t, q, v, alloc.u, alloc.tau_frd, tau_arm)
+                tr = self.truth(t, q, v, a)
+                self._last_truth = tr
+                if r_t != t:  # references are pure functions of t: reuse r(t)
+                    r = self.reference(t)
+                    r_t = t
+                V = self._lyapunov(t, xc, y, r, tr)
+                est = self.controller.estimates(xc)
+                aref = None
+                if self.arm_reference is not None:  # pure in t: reuse the control step's
+                    t_aref, aref_t = self._last_aref
+                    aref = (aref_t if t_aref == t else self.arm_reference(t))[0]
+                payload_pose = None
+                if self.payload is not None:
+                    payload_pose = self._payload_pose(
+                        q, "held" if self._payload_held else "rest"
+                    )
+                ee = self._ee_world(q)
+                rec.record(
+                    t,
+                    q,
+                    v,
+                    y,
+                    r,
+                    u_cmd,
+                    tau_cmd,
+                    alloc,
+                    tau_arm,
+                    aref,
+                    tr,
+                    est,
+                    V,
+                    ee,
+                    payload_pose,
+                    self._payload_held,
+                    a,
+                )
+                if live is not None:
+                    live(t, q, {"thrust": alloc.u})
+            if k == n_steps:
+                break
+            if progress is not None and k % report_every == 0:
+                progress(k / n_steps)
+            bad = self._diverged(q, v, xc)
+            if bad:
+                status, reason = RunStatus.DIVERGED, f"{bad} at t = {t:.3f} s"
+                break
+            if STOP.signum:  # SIGINT / SIGTERM (sim.app.signals): end between two steps
+                status, reason = RunStatus.INTERRUPTED, f"{STOP.describe()} at t = {t:.3f} s"
+                break
+            if continuous:
+                q, v, z = self._continuous_step(t, q, v, np.concatenate([xc, xa]))
+                xc = self.controller.post_step(t + dt, z[:n_xc])
+                xa = z[n_xc:]
+                if xa.shape[0]:
+                    xa = self.arm_controller.post_step(t + dt, xa)
+            else:
+                q, v = self._plant_step(t, q, v, alloc.u, alloc.tau_frd, tau_arm, a_out)
+            if needs_truth and k % ctrl_every == 0:
+                # one control sample old: the truth of the last physics step
+                a = self._accel(t, q, v, alloc.u, alloc.tau_frd, tau_arm)
+                self._last_truth = self.truth(t + dt, q, v, a)
         wall = time.perf_counter() - started
         bad = self._diverged(q, v, xc)
-        if status == "completed" and bad:
-            status, reason = "diverged", f"{bad} at t = {t:.3f} s"
+        if status == RunStatus.COMPLETED and bad:
+            status, reason = RunStatus.DIVERGED, f"{bad} at t = {t:.3f} s"
         return SimResult(rec.arrays(), status, reason, t, wall, k, events)
 
     def _payload_events(self, t, q, v, events):
         p = self.payload
         eps = 0.5 * self.dt
         if not self._payload_held and abs(t - p.grasp_time) < eps:
-            v = self._grasp(q, v)
+            v = self.grasp(q, v)
             events.append({"t": t, "event": "grasp"})
         elif self._payload_held and abs(t - p.release_time) < eps:
             pose = self._payload_pose(q, "held")
@@ -359,7 +344,7 @@ class Simulator:
             yaw = pin.rpy.matrixToRpy(pin.Quaternion(pose[6], *pose[3:6]).toRotationMatrix())[2]
             rest[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, 0.0, yaw)).coeffs()
             self._payload_rest_pose = rest
-            self._release()
+            self.release()
             events.append({"t": t, "event": "release"})
         return v
 
@@ -433,114 +418,3 @@ class Simulator:
 _EMPTY = np.zeros(0)
 #: T_FLIP X T_FLIP = X * _FLIP_SIGNS for any (3, 3) X (T_FLIP = diag(1, -1, -1)).
 _FLIP_SIGNS = np.outer(np.diag(T_FLIP), np.diag(T_FLIP))
-
-
-class _Recorder:
-    """Preallocated arrays at the output rate (DESIGN.md § Recording)."""
-
-    def __init__(self, n, nq, nv, n_arm, with_payload):
-        self.n, self.i = n, 0
-        z = np.zeros
-        self.a = {
-            "t": z(n),
-            "q": z((n, nq)),
-            "v": z((n, nv)),
-            "p_ned": z((n, 3)),
-            "v_ned": z((n, 3)),
-            "eta": z((n, 3)),
-            "omega_frd": z((n, 3)),
-            "alpha": z((n, n_arm)),
-            "alpha_dot": z((n, n_arm)),
-            "alpha_ref": z((n, n_arm)),
-            "tau_arm": z((n, n_arm)),
-            "p_ref_ned": z((n, 3)),
-            "v_ref_ned": z((n, 3)),
-            "psi_ref": z(n),
-            "u_cmd": z(n),
-            "u_real": z(n),
-            "tau_cmd_frd": z((n, 3)),
-            "tau_real_frd": z((n, 3)),
-            "rotor_thrust": None,
-            "rotor_thrust_cmd": None,
-            "saturated": np.zeros(n, bool),
-            "truth_m": z(n),
-            "truth_J": z((n, 3, 3)),
-            "truth_d_f": z((n, 3)),
-            "v_dot_ned": z((n, 3)),
-            "omega_dot_frd": z((n, 3)),
-            "alpha_ddot": z((n, n_arm)),
-            "truth_d_tau": z((n, 3)),
-            "lyapunov": z(n),
-            "ee_world": None,
-        }
-        if with_payload:
-            self.a["payload_world"] = z((n, 7))
-            self.a["payload_attached"] = np.zeros(n, bool)
-        self.est: dict[str, np.ndarray] = {}
-
-    def record(
-        self,
-        t,
-        q,
-        v,
-        y,
-        r,
-        u_cmd,
-        tau_cmd,
-        alloc,
-        tau_arm,
-        aref,
-        truth,
-        est,
-        V,
-        ee,
-        payload_pose,
-        attached,
-        accel,
-    ):
-        i, a = self.i, self.a
-        if i >= self.n:
-            return
-        if a["rotor_thrust"] is None:
-            a["rotor_thrust"] = np.zeros((self.n, len(alloc.f)))
-            a["rotor_thrust_cmd"] = np.zeros((self.n, len(alloc.f)))
-        a["t"][i] = t
-        a["q"][i], a["v"][i] = q, v
-        a["p_ned"][i], a["v_ned"][i], a["omega_frd"][i] = y.p, y.v, y.omega
-        try:
-            a["eta"][i] = euler_zyx_from_R(y.R)
-        except ValueError:
-            a["eta"][i] = np.nan
-        a["alpha"][i], a["alpha_dot"][i] = q[7:], v[6:]
-        if aref is not None:
-            a["alpha_ref"][i] = aref
-        a["tau_arm"][i] = tau_arm
-        a["p_ref_ned"][i], a["v_ref_ned"][i], a["psi_ref"][i] = r.p, r.v, r.psi
-        a["u_cmd"][i], a["tau_cmd_frd"][i] = u_cmd, tau_cmd
-        a["u_real"][i], a["tau_real_frd"][i] = alloc.u, alloc.tau_frd
-        a["rotor_thrust"][i], a["rotor_thrust_cmd"][i] = alloc.f, alloc.f_cmd
-        a["saturated"][i] = alloc.saturated
-        a["truth_m"][i], a["truth_J"][i] = truth.m, truth.J
-        a["truth_d_f"][i], a["truth_d_tau"][i] = truth.d_f, truth.d_tau
-        a["lyapunov"][i] = V
-        a["v_dot_ned"][i] = y.R @ (T_FLIP @ (accel[0:3] + cross(v[3:6], v[0:3])))
-        a["omega_dot_frd"][i] = T_FLIP @ accel[3:6]
-        a["alpha_ddot"][i] = accel[6:]
-        if ee is not None:
-            if a["ee_world"] is None:
-                a["ee_world"] = np.zeros((self.n, 3))
-            a["ee_world"][i] = ee
-        if payload_pose is not None:
-            a["payload_world"][i] = payload_pose
-            a["payload_attached"][i] = attached
-        for name, value in est.items():
-            value = np.asarray(value, float)
-            if name not in self.est:
-                self.est[name] = np.full((self.n, *value.shape), np.nan)
-            self.est[name][i] = value
-        self.i += 1
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        out = {k: v[: self.i] for k, v in self.a.items() if v is not None}
-        out.update({f"est_{k}": v[: self.i] for k, v in self.est.items()})
-        return out

@@ -1,4 +1,4 @@
-"""Summary metrics of a run (the keys of summary.json "metrics")."""
+"""Summary metrics of a run (the keys of summary.json "metrics"): tracking, and IBVS (Ch. 3)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 
 from uam_pin.rotations import wrap_angles
 
-__all__ = ["tracking_metrics"]
+__all__ = ["tracking_metrics", "ibvs_metrics"]
 
 
 def tracking_metrics(arrays: dict, settle_time: float, wall_time_s: float) -> dict:
@@ -42,3 +42,39 @@ def tracking_metrics(arrays: dict, settle_time: float, wall_time_s: float) -> di
         "real_time_factor": float(t[-1] / wall_time_s) if wall_time_s > 0 else float("nan"),
         "simulated_time_s": float(t[-1]),
     }
+
+
+def ibvs_metrics(result: dict, t_settle: float = 10.0) -> dict:
+    """The ibvs_* metrics after ``t_settle`` [s] of a ``simulate_ibvs`` result (the thesis's
+    Sec. 3.3 claims are ``sim.scenarios.ibvs.THESIS_BOUNDS``).
+
+    Feature errors are the noise-free ones (true image), since Table 3.1 noise alone
+    (std 0.18 on e_l) exceeds the printed bounds; the measured ones are reported too.
+    ``ibvs_p3_final`` is the last NED height [m] (thesis: -6).
+    """
+    t = result["t"]
+    sel = t >= t_settle
+    out: dict = {"ibvs_status": result["status"], "ibvs_t_lost": float(result["t_lost"])}
+    if not np.any(sel):
+        return out
+    ft = result["features_true"][sel]
+    fm = result["features"][sel]
+    out.update(
+        ibvs_abs_e_psi_max=float(np.max(np.abs(ft[:, 0]))),
+        ibvs_abs_e_h_max=float(np.max(np.abs(ft[:, 1] - 1.0))),
+        ibvs_abs_e_l_max=float(np.max(np.abs(ft[:, 2]))),
+        ibvs_meas_abs_e_psi_max=float(np.max(np.abs(fm[:, 0]))),
+        ibvs_meas_abs_e_h_max=float(np.max(np.abs(fm[:, 1] - 1.0))),
+        ibvs_meas_abs_e_l_max=float(np.max(np.abs(fm[:, 2]))),
+        ibvs_p3_final=float(result["p_ned"][-1, 2]),
+        ibvs_p3_mean=float(np.mean(result["p_ned"][sel, 2])),
+        ibvs_lateral_error_max=float(np.max(np.abs(result["lateral_error"][sel]))),
+        ibvs_height_error_max=float(np.max(np.abs(result["height_error"][sel]))),
+        ibvs_lateral_error_mean=float(np.mean(result["lateral_error"][sel])),
+        ibvs_height_error_mean=float(np.mean(result["height_error"][sel])),
+        ibvs_D_h_hat_final=float(result["est_D_h_hat"][-1]),
+        ibvs_D_l_hat_final=float(result["est_D_l_hat"][-1]),
+        ibvs_D_h_true=float(result["D_h"][-1]),
+        ibvs_D_l_true=float(result["D_l"][-1]),
+    )
+    return out

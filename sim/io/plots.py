@@ -1,4 +1,9 @@
-"""Plots of a run, in the style of the thesis figures (matplotlib, imported lazily)."""
+"""Plots of a run, in the style of the thesis figures (matplotlib, imported lazily).
+
+:func:`make_plots` draws a state-feedback run, :func:`plot_ibvs` Fig. 3.2 of an IBVS
+run; :func:`pyplot` and :func:`save_figure` serve every plot of the project
+(comparisons and sweep reports too).
+"""
 
 from __future__ import annotations
 
@@ -6,14 +11,19 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.io.run_folder import write_atomic
 from uam_pin.rotations import wrap_angles
 
-__all__ = ["make_plots"]
+__all__ = ["pyplot", "save_figure", "make_plots", "plot_ibvs"]
 
 _AXES = ("n1 (north)", "n2 (east)", "n3 (down)")
 
 
-def _plt():
+def pyplot():
+    """``matplotlib.pyplot`` on the non-interactive Agg backend, imported on first use.
+
+    matplotlib costs about 0.5 s to import; a run without plots never pays it.
+    """
     import matplotlib
 
     matplotlib.use("Agg")
@@ -22,10 +32,14 @@ def _plt():
     return plt
 
 
-def _save(fig, path: Path) -> None:
-    tmp = path.with_name(f".{path.stem}.tmp.png")
-    fig.savefig(tmp, dpi=110)
-    tmp.replace(path)
+def save_figure(fig, path: Path, dpi: int = 110) -> Path:
+    """Write ``fig`` as a PNG at ``path`` atomically (``write_atomic``), then close it."""
+    path = Path(path)
+    try:
+        write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi))
+    finally:
+        pyplot().close(fig)
+    return path
 
 
 def _pose(plt, a, title):
@@ -135,7 +149,7 @@ def _truth_and_estimates(plt, a, title):
 
 def make_plots(arrays: dict, out_dir: Path, title: str) -> list[Path]:
     """Write the run's PNGs into ``out_dir``; returns their paths."""
-    plt = _plt()
+    plt = pyplot()
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     figures = {
@@ -151,8 +165,96 @@ def make_plots(arrays: dict, out_dir: Path, title: str) -> list[Path]:
     for name, draw in figures.items():
         fig = draw(plt, arrays, title)
         fig.tight_layout()
-        path = out_dir / f"{name}.png"
-        _save(fig, path)
-        plt.close(fig)
-        written.append(path)
+        written.append(save_figure(fig, out_dir / f"{name}.png"))
     return written
+
+
+def plot_ibvs(result: dict, out_dir, dpi: int = 110) -> list:
+    """Figure 3.2 (a-f) as PNG files in ``out_dir``; returns the paths.
+
+    (a) feature errors, (b) velocity estimation errors, (c) disturbance estimates,
+    (d) outer-loop inputs phi*, theta*, psi*, f_T, (e) position, (f) top view.
+    """
+    plt = pyplot()
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    t = result["t"]
+    paths = []
+
+    def save(fig, name):
+        fig.tight_layout()
+        paths.append(save_figure(fig, out_dir / name, dpi))
+
+    fm, ft = result["features"], result["features_true"]
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
+    for i, (lab, off) in enumerate(((r"$e_\psi$ [rad]", 0.0), ("$e_h$", 1.0), ("$e_l$", 0.0))):
+        ax[i].plot(t, fm[:, i] - off, lw=0.6, alpha=0.6, label="measured")
+        ax[i].plot(t, ft[:, i] - off, lw=1.2, label="true")
+        ax[i].set_ylabel(lab)
+        ax[i].grid(True)
+    ax[0].legend()
+    ax[-1].set_xlabel("t [s]")
+    ax[0].set_title("Fig. 3.2a feature error")
+    save(fig, "fig3_2a_features.png")
+
+    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(7, 4.5))
+    ax[0].plot(t, result["v_h"] - result["est_v_h_hat"])
+    ax[0].set_ylabel(r"$\tilde v_h$ [1/s]")
+    ax[1].plot(t, result["v_l"] - result["est_v_l_hat"])
+    ax[1].set_ylabel(r"$\tilde v_l$ [1/s]")
+    for a in ax:
+        a.grid(True)
+    ax[-1].set_xlabel("t [s]")
+    ax[0].set_title("Fig. 3.2b velocity estimation error")
+    save(fig, "fig3_2b_velocity_error.png")
+
+    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(7, 4.5))
+    for a, k in zip(ax, ("h", "l"), strict=True):
+        a.plot(t, result[f"est_D_{k}_hat"], label=rf"$\hat D_{k}$")
+        a.plot(t, result[f"D_{k}"], "--", label=rf"$D_{k}$")
+        a.legend()
+        a.grid(True)
+    ax[-1].set_xlabel("t [s]")
+    ax[0].set_title("Fig. 3.2c disturbance estimates")
+    save(fig, "fig3_2c_disturbance.png")
+
+    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(7, 7))
+    for a, k, lab in zip(ax, ("phi_ref", "theta_ref", "psi_ref", "f_T"),
+                         (r"$\phi^*$ [rad]", r"$\theta^*$ [rad]", r"$\psi^*$ [rad]", "$f_T$"),
+                         strict=True):  # fmt: skip
+        a.plot(t, result[k])
+        a.set_ylabel(lab)
+        a.grid(True)
+    ax[-1].set_xlabel("t [s]")
+    ax[0].set_title("Fig. 3.2d outer-loop control inputs")
+    save(fig, "fig3_2d_inputs.png")
+
+    p = result["p_ned"]
+    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
+    for i in range(3):
+        ax[i].plot(t, p[:, i])
+        ax[i].set_ylabel(f"$p^n_{i + 1}$ [m]")
+        ax[i].grid(True)
+    ax[-1].set_xlabel("t [s]")
+    ax[0].set_title("Fig. 3.2e vehicle position")
+    save(fig, "fig3_2e_position.png")
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    lines = result.get("target_lines_ned")
+    if lines is not None:
+        lo = np.min(p[:, :2], axis=0) - 2.0
+        hi = np.max(p[:, :2], axis=0) + 2.0
+        for ln in lines:
+            ax.plot(ln[:, 1], ln[:, 0], "k-", lw=1)
+        ax.set_xlim(lo[1], hi[1])
+        ax.set_ylim(lo[0], hi[0])
+    ax.plot(p[:, 1], p[:, 0], "C0", label="vehicle")
+    ax.plot(p[0, 1], p[0, 0], "go", label="start")
+    ax.set_xlabel("$p^n_2$ (east) [m]")
+    ax.set_ylabel("$p^n_1$ (north) [m]")
+    ax.set_aspect("equal")
+    ax.legend()
+    ax.grid(True)
+    ax.set_title("Fig. 3.2f top view")
+    save(fig, "fig3_2f_top_view.png")
+    return paths

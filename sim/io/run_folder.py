@@ -1,10 +1,13 @@
 """The run folder (DESIGN.md § Results on disk): write atomically, read back.
 
-Layout: ``result.npz`` (time series), ``config.toml`` (fully resolved, re-runnable),
-``plots/*.png``, ``replay.html`` and, written last, ``summary.json`` (metrics,
-manifest, status). Every file is written under a temporary name and renamed, so
-a folder holds either a complete file or none; a folder without ``summary.json``
-is not a finished run.
+Layout: ``config.toml`` (fully resolved, re-runnable), ``result.npz`` (time series),
+``summary.json`` (metrics, manifest, status, ``schema_version``), ``plots/*.png`` and
+``replay.html``. The order is config.toml, result.npz, summary.json with
+``outputs_pending`` (the plots and the replay asked for), the plots and the replay,
+then summary.json again without the pending list (``sim.app.run``). Every file is
+written by :func:`write_atomic`, under a temporary name and renamed, so a folder
+holds either a complete file or none; a folder with a summary.json is a valid run,
+and ``outputs_pending`` says what it lacks.
 """
 
 from __future__ import annotations
@@ -14,27 +17,29 @@ import json
 import os
 import subprocess
 import tomllib
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 
-from uam_pin.errors import ConfigError, UamError
+from uam_pin import UAM
+from uam_pin.errors import ConfigError, RunFolderError
 
 __all__ = [
-    "RunFolderError",
+    "SCHEMA_VERSION",
     "prepare_out_dir",
     "write_atomic",
     "write_npz",
     "write_summary",
     "manifest",
     "load_run",
-    "is_run_dir",
 ]
 
-
-class RunFolderError(UamError, ValueError):
-    """A folder is not a uam run folder, or cannot be written."""
+#: Version of the summary.json layout (its ``schema_version``). 1: the first versioned
+#: layout, with ``outputs_pending`` while plots or the replay are still being written.
+SCHEMA_VERSION = 1
 
 
 def prepare_out_dir(out: Path) -> Path:
@@ -54,25 +59,42 @@ def prepare_out_dir(out: Path) -> Path:
     return out
 
 
-def write_atomic(path: Path, data: bytes | str) -> None:
-    """Write ``data`` to ``path`` through a temporary file and a rename."""
+def write_atomic(path: str | Path, data: bytes | str | Callable[[BinaryIO], None]) -> Path:
+    """Write a file whole or not at all: a temporary file beside it, fsync, then a rename.
+
+    The one writer of every output (run folders, comparison and sweep tables, plots,
+    replay.html, bench.json, a composed URDF).
+
+    Args:
+        path: the file to (re)place.
+        data: bytes, text (UTF-8), or a function that writes into the open binary
+            file it is given (``np.savez_compressed``, ``Figure.savefig``).
+
+    Returns:
+        ``path``. A failure leaves the previous file, if any, and no temporary file.
+    """
     path = Path(path)
     tmp = path.with_name(f".{path.name}.tmp")
-    mode = "wb" if isinstance(data, bytes) else "w"
-    with open(tmp, mode) as fh:
-        fh.write(data)
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    try:
+        with open(tmp, "wb") as fh:
+            if callable(data):
+                data(fh)
+            else:
+                fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
 
 
-def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
     """Save arrays, zip-deflated with sorted keys: the same arrays give the same bytes
     (numpy writes fixed zip timestamps and zlib is deterministic)."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.tmp.npz")
-    np.savez_compressed(tmp, **{k: arrays[k] for k in sorted(arrays)})
-    os.replace(tmp, path)
+    ordered = {k: arrays[k] for k in sorted(arrays)}
+    return write_atomic(path, lambda fh: np.savez_compressed(fh, **ordered))
 
 
 def _git_commit() -> str | None:
@@ -125,12 +147,6 @@ def _jsonable(value):
     return value
 
 
-def is_run_dir(path: Path) -> bool:
-    """True if ``path`` holds a finished run (summary.json, result.npz, config.toml)."""
-    path = Path(path)
-    return all((path / name).is_file() for name in ("summary.json", "result.npz", "config.toml"))
-
-
 def load_run(path: str | Path, *, with_uam: bool = True):
     """Read a run folder: (uam or None, arrays, summary, config).
 
@@ -153,8 +169,6 @@ def load_run(path: str | Path, *, with_uam: bool = True):
         arrays = {k: npz[k] for k in npz.files}
     uam = None
     if with_uam:
-        from uam_pin import UAM
-
         arm = config.get("arm", "thesis")
         uam = UAM.load(
             vehicle=config.get("vehicle", "thesis"),

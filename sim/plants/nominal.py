@@ -46,7 +46,7 @@ The returned dict holds (N = number of recorded samples): ``t`` (N,), ``p``,
 ``V`` (N,) = ``getattr(controller, V_method)(t, xc, y, r, Truth(...))`` (NaN
 if ``truth`` is False or the controller has none), ``estimates`` (dict name ->
 (N, ...) array from ``controller.estimates(xc)``) and ``status``
-("completed" | "diverged"; a diverged run is truncated at the last finite
+(``RunStatus`` completed or diverged; a diverged run is truncated at the last finite
 sample).
 """
 
@@ -56,6 +56,8 @@ from collections.abc import Callable
 
 import numpy as np
 
+from sim.core.status import RunStatus
+from uam_pin.checks import vector
 from uam_pin.errors import InputError
 from uam_pin.model import GRAVITY
 from uam_pin.rotations import R_from_euler_zyx
@@ -85,13 +87,9 @@ def _as_fn(name: str, value, shape) -> Callable[[float], np.ndarray]:
     return lambda t: arr
 
 
-def _vec(name: str, value, default=None) -> np.ndarray:
-    if value is None:
-        return np.zeros(3) if default is None else np.array(default, dtype=float)
-    arr = np.asarray(value, dtype=float)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)):
-        raise InputError(f"{name}: expected a finite (3,) vector, got {value!r}")
-    return arr.copy()
+def _vec3(name: str, value) -> np.ndarray:
+    """A copy of the finite (3,) vector ``value``; zeros for None."""
+    return np.zeros(3) if value is None else vector(name, value, 3).copy()
 
 
 def _check_timing(t_final: float, dt: float, record_every: int) -> int:
@@ -130,7 +128,7 @@ class _Recorder:
             self.est[name][k] = val
         self.k += 1
 
-    def result(self, status: str) -> dict:
+    def result(self, status: RunStatus) -> dict:
         n = self.k
         out = {key: val[:n] for key, val in self.a.items()}
         out["estimates"] = {key: val[:n] for key, val in self.est.items()}
@@ -238,16 +236,16 @@ def simulate_nominal(
         omega_dot = J_inv @ (-S @ (J @ omega) + tau + tr.d_tau)
         return (v, v_dot, R_dot, omega_dot, xc_dot), (y, r, tr, cmd, F)
 
-    p = _vec("p0", p0)
-    v = _vec("v0", v0)
-    omega = _vec("omega0", omega0)
+    p = _vec3("p0", p0)
+    v = _vec3("v0", v0)
+    omega = _vec3("omega0", omega0)
     R = np.eye(3) if R0 is None else np.array(R0, dtype=float)
     if R.shape != (3, 3) or not np.allclose(R.T @ R, np.eye(3), atol=1e-9):
         raise InputError("R0: expected a (3, 3) rotation matrix")
     xc = np.array(controller.x0() if xc0 is None else xc0, dtype=float)
 
     rec = _Recorder(n_steps // record_every + 1, xc.size, controller.estimates(xc))
-    status = "completed"
+    status = RunStatus.COMPLETED
 
     def add(s, ks, h):
         return tuple(si + h * ki for si, ki in zip(s, ks, strict=True))
@@ -270,7 +268,7 @@ def simulate_nominal(
             for s, a1, a2, a3, a4 in zip(state, k1, k2, k3, k4, strict=True)
         )
         if not (np.all(np.isfinite(R)) and np.all(np.isfinite(xc)) and np.all(np.isfinite(p))):
-            status = "diverged"
+            status = RunStatus.DIVERGED
             break
         R = project_to_so3(R)
         xc = np.asarray(controller.post_step(t + dt, xc), dtype=float)
@@ -358,12 +356,12 @@ def simulate_translational(
         v_dot = GRAVITY * _E3 - float(a_fn(t)) * F + tr.d_f
         return (v, v_dot, xc_dot), (y, r, tr, F)
 
-    p = _vec("p0", p0)
-    v = _vec("v0", v0)
+    p = _vec3("p0", p0)
+    v = _vec3("v0", v0)
     xc = np.array(controller.x0() if xc0 is None else xc0, dtype=float)
     R = np.eye(3)
     rec = _Recorder(n_steps // record_every + 1, xc.size, controller.estimates(xc))
-    status = "completed"
+    status = RunStatus.COMPLETED
     for k in range(n_steps + 1):
         t = k * dt
         k1, (y, r, tr, F) = evaluate(t, p, v, R, xc)
@@ -394,7 +392,7 @@ def simulate_translational(
             for s, a1, a2, a3, a4 in zip(state, k1, k2, k3, k4, strict=True)
         )
         if not (np.all(np.isfinite(p)) and np.all(np.isfinite(v)) and np.all(np.isfinite(xc))):
-            status = "diverged"
+            status = RunStatus.DIVERGED
             break
         xc = np.asarray(controller.post_step(t + dt, xc), dtype=float)
     return rec.result(status)

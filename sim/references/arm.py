@@ -8,8 +8,9 @@ The thesis arm (2-DOF, Table 4.2) has four profiles:
 - pick-and-place: the arm column of Table 4.4 (Home / Extending / Extended /
   Retracting), with quintic (minimum-jerk) moves that start and end at rest.
 
-Any other arm gets generic profiles built from its joint limits, its mass
-distribution and the vehicle's rotor authority (:func:`arm_reference_for`).
+Any other arm gets per-joint sinusoids inside its limits (:func:`generic_moving_arm`);
+which profile a scenario flies, with the arm's mass distribution and the vehicle's
+rotor authority taken into account, is chosen in ``sim.scenarios.arm_profiles``.
 :func:`check_within_limits` rejects a profile that leaves the limits, naming the
 joint and the time.
 """
@@ -18,9 +19,12 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Sequence
+from functools import partial
 
 import numpy as np
 
+from sim.references.vehicle import TABLE_4_4_TIMES
+from uam_pin.checks import vector
 from uam_pin.errors import ConfigError
 
 __all__ = [
@@ -34,38 +38,20 @@ __all__ = [
     "thesis_moving_arm",
     "pick_and_place_schedule",
     "check_within_limits",
-    "safe_fixed_pose",
     "generic_moving_arm",
     "is_thesis_arm",
-    "arm_reference_for",
-    "ARM_REFERENCE_KINDS",
-    "ARM_AUTHORITY_FRACTION",
-    "hover_authority",
-    "reaction_wrench",
-    "authority_use",
 ]
 
 #: Home (retracted) configuration of Sec. 4.4 [rad].
 THESIS_ALPHA_HOME = np.array([-math.pi / 4, 3 * math.pi / 4])
 #: Fixed-arm scenario of Sec. 4.4 [rad].
 THESIS_ALPHA_FIXED = np.zeros(2)
-#: The kinds accepted by :func:`arm_reference_for`.
-ARM_REFERENCE_KINDS = ("fixed", "moving", "home", "pick-and-place")
-#: Share of the hover authority (:func:`authority_use`) a generic arm profile may
-#: take (:func:`arm_reference_for`); the rest is left to the disturbance and the
-#: tracking. The thesis's own moving-arm profile takes 0.09 of the thesis vehicle's.
-ARM_AUTHORITY_FRACTION = 0.1
 
 ArmRefTuple = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
-def _vec(name: str, value, n: int | None = None) -> np.ndarray:
-    arr = np.atleast_1d(np.asarray(value, dtype=float))
-    if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
-        raise ConfigError(f"{name}: expected shape ({n},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{name}: expected finite values, got {arr}")
-    return arr
+#: ``_vec(name, value, n=None)``: joint values as a finite (n,) array (a number: n equal).
+_vec = partial(vector, error=ConfigError, scalar=True)
 
 
 class ArmReference:
@@ -237,8 +223,6 @@ def pick_and_place_schedule(
         alpha_home, alpha_extended: (n_arm,) poses [rad].
         times: the 11 row times of Table 4.4 (default ``TABLE_4_4_TIMES``).
     """
-    from sim.references import TABLE_4_4_TIMES
-
     t = tuple(TABLE_4_4_TIMES if times is None else times)
     if len(t) != 11:
         raise ConfigError(f"times: expected the 11 row times of Table 4.4, got {len(t)}")
@@ -302,38 +286,25 @@ def check_within_limits(
             )
 
 
-def safe_fixed_pose(lower, upper, preferred=None, margin: float = 0.1) -> np.ndarray:
-    """A pose strictly inside the limits: ``preferred`` (default zeros) clipped to
-    [lower + m, upper - m] with m = min(margin, 0.25 (upper - lower)) per joint."""
-    lower = _vec("lower", lower)
-    upper = _vec("upper", upper, lower.shape[0])
-    if np.any(upper <= lower):
-        raise ConfigError(f"joint limits: upper must exceed lower, got {lower} .. {upper}")
-    m = np.minimum(margin, 0.25 * (upper - lower))
-    pref = (
-        np.zeros_like(lower) if preferred is None else _vec("preferred", preferred, lower.shape[0])
-    )
-    return np.clip(pref, lower + m, upper - m)
-
-
 def generic_moving_arm(
     lower,
     upper,
-    center=None,
+    center,
     max_amplitude: float = math.pi / 3,
     omega0: float = math.pi / 2,
     margin: float = 0.05,
 ) -> SinusoidArm:
     """Per-joint sinusoids inside the limits for any arm.
 
-    Joint i oscillates about ``center`` (default: :func:`safe_fixed_pose`) with
+    Joint i oscillates about ``center`` (n_arm,) [rad] (e.g.
+    ``sim.kinematics.limits.safe_fixed_pose`` or a hanging pose) with
     amplitude ``min(max_amplitude, distance to the nearer limit - margin)`` and
     frequency ``omega0 (1 + 0.3 i)`` (distinct per joint, so the motion is not
     a single mode), phase ``i pi / 3``.
     """
     lower = _vec("lower", lower)
     upper = _vec("upper", upper, lower.shape[0])
-    c = safe_fixed_pose(lower, upper) if center is None else _vec("center", center, lower.shape[0])
+    c = _vec("center", center, lower.shape[0])
     room = np.minimum(c - lower, upper - c) - margin
     amp = np.clip(room, 0.0, max_amplitude)
     n = lower.shape[0]
@@ -343,175 +314,6 @@ def generic_moving_arm(
     )
 
 
-def hover_authority(uam) -> np.ndarray:
-    """What the rotors can add from level hover, each input alone: (4,) [N, N m, N m, N m].
-
-    From the allocation of ``sim.actuators.Mixer`` (``f = B^+ [u, tau_frd]``):
-    the rotor thrusts of level hover are ``f_h = B^+ [m g, 0, 0, 0]``, rotor i can
-    move by ``d_i = min(f_max - f_h,i, f_h,i - f_min)`` either way, and input j
-    alone (total thrust, roll, pitch, yaw torque in FRD) can change by
-    ``a_j = min_i d_i / |B^+_ij|`` before a rotor saturates. For the thesis
-    quadrotor with SO-101 (hover at 58 % thrust): 15.7 N, 2.78, 2.78, 0.251 N m.
-    Zeros if the UAM cannot hover.
-    """
-    from sim.actuators import Mixer
-    from uam_pin.model import GRAVITY
-
-    mixer = Mixer(uam.rotors)
-    B_pinv = np.linalg.pinv(mixer.B)
-    f_h = B_pinv @ np.array([uam.total_mass * GRAVITY, 0.0, 0.0, 0.0])
-    d = np.minimum(mixer.f_max - f_h, f_h - mixer.f_min)
-    if np.any(d <= 0.0):
-        return np.zeros(4)
-    col = np.abs(B_pinv)
-    return np.array([np.min(d[col[:, j] > 1e-12] / col[col[:, j] > 1e-12, j]) for j in range(4)])
-
-
-def reaction_wrench(uam, aref: Callable[[float], ArmRefTuple], t_grid) -> np.ndarray:
-    """The arm's wrench on the vehicle held level and still at the origin, along ``aref``.
-
-    ``[m d_f, d_tau]`` of eq. 2.50 (``uam_pin.UAM.coupling``) with the vehicle's
-    velocity and acceleration zero: the force [N] (NED) and torque [N m] (FRD) the
-    rotors must cancel to keep the vehicle still while the arm follows ``aref``.
-    It includes the static torque of an arm whose centre of mass is not under the
-    body origin (g times the horizontal first moment). From one Pinocchio RNEA per
-    time (the base rows, less the UAM's weight).
-
-    Returns:
-        (len(t_grid), 6): force NED [N], torque FRD [N m].
-    """
-    import pinocchio as pin
-
-    from uam_pin.frames import T_FLIP
-    from uam_pin.model import GRAVITY
-
-    model = uam.model
-    data = model.createData()
-    weight = np.array([0.0, 0.0, uam.total_mass * GRAVITY])  # NED
-    ts = np.asarray(t_grid, dtype=float).reshape(-1)
-    out = np.empty((ts.shape[0], 6))
-    v, a = np.zeros(model.nv), np.zeros(model.nv)
-    for k, t in enumerate(ts):
-        alpha, alpha_dot, alpha_ddot = aref(float(t))
-        v[6:], a[6:] = alpha_dot, alpha_ddot
-        tau = pin.rnea(model, data, uam.neutral_q(alpha), v, a)
-        out[k, 0:3] = -(T_FLIP @ tau[0:3]) - weight  # m d_f, eq. 2.50a with v_dot = 0
-        out[k, 3:6] = -(T_FLIP @ tau[3:6])  # d_tau, eq. 2.50b with omega = 0
-    return out
-
-
-def authority_use(uam, aref: Callable[[float], ArmRefTuple], t_grid) -> np.ndarray:
-    """Share of the hover authority the arm's reaction takes, per time: (len(t_grid),).
-
-    ``use = ||F|| / a_u + sum_j |tau_j| / a_tau,j`` with (F, tau) the
-    :func:`reaction_wrench` and a the :func:`hover_authority` (the whole force
-    counted against the thrust margin, conservatively). ``use <= 1`` guarantees
-    that the rotors can cancel the reaction from level hover without saturating:
-    each rotor moves by at most ``sum_j |w_j| |B^+_ij| <= d_i sum_j |w_j| / a_j``.
-    """
-    auth = hover_authority(uam)
-    w = reaction_wrench(uam, aref, t_grid)
-    if np.any(auth <= 0.0):
-        return np.full(w.shape[0], np.inf)
-    return np.linalg.norm(w[:, 0:3], axis=1) / auth[0] + np.abs(w[:, 3:6]) @ (1.0 / auth[1:])
-
-
-def _feasible_moving_arm(
-    uam, lower, upper, pose, t_end: float = 60.0, dt: float = 0.02
-) -> ArmReference:
-    """:func:`generic_moving_arm` about ``pose`` with its amplitudes shrunk (x0.8 per try)
-    until, over [0, t_end] every dt, the arm stays below the mount plane and clear of
-    the airframe and its reaction takes at most ``ARM_AUTHORITY_FRACTION`` of the
-    hover authority (:func:`authority_use`); ``FixedArm(pose)`` if no try passes."""
-    from sim.home import _moving_mask, airframe_keepout, clearance_margins
-
-    ko, mask = airframe_keepout(uam), _moving_mask(uam)
-    aref = generic_moving_arm(lower, upper, center=pose)
-    ts = np.arange(0.0, t_end, dt)
-    ts_clear = ts[:: max(1, round(0.05 / dt))]
-    for _ in range(30):
-        if authority_use(uam, aref, ts).max() <= ARM_AUTHORITY_FRACTION and all(
-            clearance_margins(uam, aref(t)[0], keepout=ko, mask=mask).min() >= -1e-9
-            for t in ts_clear
-        ):
-            return aref
-        aref = SinusoidArm(aref.center, 0.8 * aref.amplitude, aref.omega, aref.phase)
-    return FixedArm(pose)
-
-
 def is_thesis_arm(uam) -> bool:
     """True if the UAM carries the thesis 2-DOF arm (joints arm_joint1, arm_joint2)."""
     return tuple(getattr(uam, "arm_joint_names", ())) == ("arm_joint1", "arm_joint2")
-
-
-def arm_reference_for(uam, kind: str) -> ArmReference:
-    """The arm reference of a scenario for the arm of ``uam``.
-
-    Args:
-        uam: a ``uam_pin.UAM`` (uses n_arm, arm_lower, arm_upper, arm_joint_names).
-        kind: "fixed" | "moving" | "home" | "pick-and-place".
-
-    For the thesis arm these are the thesis profiles (module docstring), literally.
-    For any other arm the profiles must respect the vehicle's actuation:
-
-    - "fixed" is :func:`sim.home.hanging_pose`, the clear pose nearest zero with the
-      arm's centre of mass under the body origin, so the arm puts no static torque
-      on the vehicle, as the thesis arm at alpha = 0 (hanging straight down) does.
-      (The zero pose of SO-101 holds its centre of mass 4 cm ahead: a 0.89 N m
-      pitch torque that, with the 0.2 N / 0.2 N m of the "ch4" disturbance, asks
-      rotor 1 for 9.9 N of its 9.4 N, and every controller lost yaw.)
-    - "moving" is :func:`generic_moving_arm` about that pose, its amplitudes shrunk
-      (x0.8 per try) until, over 60 s, the arm stays below the mount plane and
-      clear of the airframe AND the reaction wrench on the vehicle held still
-      (:func:`reaction_wrench`, Pinocchio RNEA along the profile) takes at most
-      ``ARM_AUTHORITY_FRACTION`` = 0.1 of the authority the mixer has left at
-      hover (:func:`authority_use`, :func:`hover_authority`). 0.1 is what the
-      thesis's own moving-arm profile takes of the thesis vehicle (0.09); the rest
-      is left to the disturbance (the "ch4" yaw torque alone takes 0.8 of the yaw
-      authority) and to the tracking. If no amplitude passes, the arm is fixed.
-    - "home" is the home optimizer's pose (``sim.home``); "pick-and-place" moves
-      between the extended pose of ``sim.pick_place`` and a home pose optimised
-      so that the joint-space move to the extended pose is clear as well
-      (``sim.pick_place.home_pose``).
-
-    The thesis's own moving-arm profile is kept literally: its link 2 turns full
-    circles and passes up to 0.2 m above the mount plane (the thesis models no
-    arm-airframe contact, nor does the simulator). A bare vehicle (n_arm = 0)
-    gets an empty FixedArm.
-
-    Raises:
-        ConfigError: unknown kind.
-    """
-    if kind not in ARM_REFERENCE_KINDS:
-        raise ConfigError(
-            f"arm reference kind {kind!r} is unknown; "
-            f"choose one of {', '.join(ARM_REFERENCE_KINDS)}"
-        )
-    n = int(uam.n_arm)
-    if n == 0:
-        return FixedArm(np.zeros(0))
-    if is_thesis_arm(uam):
-        if kind == "fixed":
-            return FixedArm(THESIS_ALPHA_FIXED)
-        if kind == "moving":
-            return thesis_moving_arm()
-        if kind == "home":
-            return FixedArm(THESIS_ALPHA_HOME)
-        from sim.pick_place import extended_pose
-
-        return pick_and_place_schedule(THESIS_ALPHA_HOME, extended_pose(uam))
-
-    from sim.home import hanging_pose, home_configuration
-
-    lower, upper = np.asarray(uam.arm_lower, float), np.asarray(uam.arm_upper, float)
-    if kind in ("fixed", "moving"):
-        pose = hanging_pose(uam)
-        if kind == "fixed":
-            return FixedArm(pose)
-        return _feasible_moving_arm(uam, lower, upper, pose)
-    if kind == "home":
-        return FixedArm(home_configuration(uam).alpha)
-    from sim.pick_place import extended_pose, home_pose
-
-    ext = extended_pose(uam)
-    return pick_and_place_schedule(home_pose(uam, ext), ext)

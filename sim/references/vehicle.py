@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from uam_pin.checks import positive, vector
 from uam_pin.errors import ConfigError
 from uam_pin.types import Reference
 
@@ -54,20 +55,6 @@ LOWERING_AMPLITUDE_M = 0.1
 LOWERING_DURATION_S = 5.0
 
 _N_DERIV = 5  # orders 0..4 (position .. snap)
-
-
-def _finite_vector(name: str, value, size: int) -> np.ndarray:
-    arr = np.asarray(value, dtype=float).reshape(-1)
-    if arr.shape != (size,) or not np.all(np.isfinite(arr)):
-        raise ConfigError(f"{name}: expected {size} finite numbers, got {value!r}")
-    return arr
-
-
-def _finite_positive(name: str, value) -> float:
-    x = float(value)
-    if not math.isfinite(x) or x <= 0.0:
-        raise ConfigError(f"{name}: expected a finite positive number, got {value!r}")
-    return x
 
 
 def _sin_derivatives(amp: float, omega: float, t: float, phase: float = 0.0) -> np.ndarray:
@@ -144,7 +131,7 @@ class Figure8(ReferenceTrajectory):
     psi_amp: float = 3 * math.pi / 4
 
     def __post_init__(self) -> None:
-        _finite_positive("T", self.T)
+        positive("T", self.T, error=ConfigError)
         for name in ("A", "B", "altitude_ned", "psi_amp"):
             if not math.isfinite(float(getattr(self, name))):
                 raise ConfigError(f"{name}: expected a finite number, got {getattr(self, name)!r}")
@@ -163,7 +150,7 @@ class Hover(ReferenceTrajectory):
     """Constant set-point ``p_ned`` [m] and yaw ``psi`` [rad]; all derivatives zero."""
 
     def __init__(self, p_ned=(0.0, 0.0, -1.0), psi: float = 0.0) -> None:
-        self.p_ned = _finite_vector("p_ned", p_ned, 3)
+        self.p_ned = vector("p_ned", p_ned, 3, error=ConfigError)
         self.psi = float(psi)
         if not math.isfinite(self.psi):
             raise ConfigError(f"psi: expected a finite number, got {psi!r}")
@@ -235,9 +222,9 @@ class PickAndPlaceReference(ReferenceTrajectory):
         normalize_sigmoid: bool = True,
         times=TABLE_4_4_TIMES,
     ) -> None:
-        self.p1 = _finite_vector("p1_ned", p1_ned, 3)
-        self.p2 = _finite_vector("p2_ned", p2_ned, 3)
-        self.p_final = _finite_vector("p_final_ned", p_final_ned, 3)
+        self.p1 = vector("p1_ned", p1_ned, 3, error=ConfigError)
+        self.p2 = vector("p2_ned", p2_ned, 3, error=ConfigError)
+        self.p_final = vector("p_final_ned", p_final_ned, 3, error=ConfigError)
         self.psi1, self.psi2, self.psi_final = float(psi1), float(psi2), float(psi_final)
         for name, val in (("psi1", psi1), ("psi2", psi2), ("psi_final", psi_final)):
             if not math.isfinite(float(val)):
@@ -247,9 +234,9 @@ class PickAndPlaceReference(ReferenceTrajectory):
                 f"lowering_amplitude: expected a finite number, got {lowering_amplitude!r}"
             )
         self.lowering_amplitude = float(lowering_amplitude)
-        self.lowering_duration = _finite_positive("lowering_duration", lowering_duration)
+        self.lowering_duration = positive("lowering_duration", lowering_duration, error=ConfigError)
         self.sigmoid_center = float(sigmoid_center)
-        self.sigmoid_rate = _finite_positive("sigmoid_rate", sigmoid_rate)
+        self.sigmoid_rate = positive("sigmoid_rate", sigmoid_rate, error=ConfigError)
         self.normalize_sigmoid = bool(normalize_sigmoid)
         tt = tuple(float(x) for x in times)
         if len(tt) != 11 or any(b <= a for a, b in zip(tt, tt[1:], strict=False)):

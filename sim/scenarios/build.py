@@ -5,13 +5,23 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
+import pinocchio as pin
 
-from sim.actuators import Mixer
-from sim.config import RunConfig
-from sim.simulator import PayloadEvents, Simulator
+import sim.references.vehicle as refs
+from controllers import make_controller
+from controllers.arm_pid import ArmPID
+from sim.core.actuators import Mixer
+from sim.core.disturbances import disturbance_for
+from sim.core.payload import PayloadEvents
+from sim.core.simulator import Simulator
+from sim.kinematics.arm_tuning import auto_arm_gains
+from sim.references.arm import check_within_limits, is_thesis_arm
+from sim.scenarios.arm_profiles import arm_reference_for
+from sim.scenarios.config import RunConfig
+from sim.scenarios.pick_place import pick_place_scene
 from uam_pin import UAM
 from uam_pin.errors import ConfigError
-from uam_pin.frames import from_thesis
+from uam_pin.frames import T_FLIP, W_of_eta, from_thesis
 
 __all__ = ["Setup", "build"]
 
@@ -28,8 +38,6 @@ class Setup:
 
 
 def _reference(cfg: RunConfig, uam):
-    from sim import references as refs
-
     spec = dict(cfg["reference"])
     kind = spec.pop("kind")
     try:
@@ -45,14 +53,8 @@ def _reference(cfg: RunConfig, uam):
 
 
 def _arm(cfg: RunConfig, uam):
-    from controllers.arm_pid import ArmPID
-    from sim.arm_reference import arm_reference_for, check_within_limits
-
     if uam.n_arm == 0:
         return None, None
-    from sim.arm_reference import is_thesis_arm
-    from sim.arm_tuning import auto_arm_gains
-
     aref = arm_reference_for(uam, cfg["arm_reference"])
     grid = np.arange(0.0, cfg["duration"] + 1e-9, 0.01)
     check_within_limits(aref, uam.arm_lower, uam.arm_upper, grid)
@@ -66,7 +68,7 @@ def _arm(cfg: RunConfig, uam):
 
 
 def _payload(cfg: RunConfig, uam, reference):
-    """The cube of Table 4.2 and the tables of ``sim.pick_place`` for pick and place."""
+    """The cube of Table 4.2 and the tables of ``sim.scenarios.pick_place`` for pick and place."""
     if not cfg["payload"]:
         return None, {}
     unknown = sorted(set(cfg["payload"]) - {"kind", "mass_kg"})
@@ -74,11 +76,6 @@ def _payload(cfg: RunConfig, uam, reference):
         raise ConfigError(
             f"payload: expected {{kind = 'cube', mass_kg = <optional>}}, got {cfg['payload']}"
         )
-    import pinocchio as pin
-
-    from sim.pick_place import pick_place_scene
-    from uam_pin.frames import T_FLIP
-
     kw = {}
     if "mass_kg" in cfg["payload"]:
         mass = float(cfg["payload"]["mass_kg"])
@@ -119,9 +116,6 @@ def build(cfg: RunConfig) -> Setup:
     Raises:
         ConfigError / UamError subclasses for bad names or values (before any output).
     """
-    from controllers import make_controller
-    from sim.disturbances import disturbance_for
-
     arm = None if cfg["arm"].lower() == "none" else cfg["arm"]
     uam = UAM.load(
         vehicle=cfg["vehicle"],
@@ -169,8 +163,6 @@ def build(cfg: RunConfig) -> Setup:
         alpha0 = np.zeros(0)
     alpha_dot0 = np.asarray(aref(0.0)[1], float) if aref is not None else np.zeros(0)
     x0 = np.concatenate([init["p_ned"], init["eta"], alpha0])
-    from uam_pin.frames import W_of_eta
-
     eta_dot0 = np.linalg.solve(W_of_eta(np.asarray(init["eta"])), np.asarray(init["omega_frd"]))
     xdot0 = np.concatenate([init["v_ned"], eta_dot0, alpha_dot0])
     q0, v0 = from_thesis(x0, xdot0)

@@ -13,6 +13,10 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
+import tomli_w
+
+from controllers.backstepping_common import FULL_SIMULATOR_GAINS
+from uam_pin.checks import positive, vector
 from uam_pin.errors import ConfigError
 
 __all__ = ["DEFAULTS", "RunConfig", "load_config_file"]
@@ -39,7 +43,7 @@ DEFAULTS: dict[str, Any] = {
     "gains": {},
     "controller_options": {},
     # Joint PID of the arm (kp, ki, kd scalars or per joint). Empty: the documented
-    # defaults of controllers.arm_pid for the thesis arm, sim.arm_tuning for others.
+    # defaults of controllers.arm_pid for the thesis arm, sim.kinematics.arm_tuning for others.
     "arm_gains": {},
     "initial": {
         "p_ned": [0.0, 0.0, -1.0],
@@ -48,7 +52,7 @@ DEFAULTS: dict[str, Any] = {
         "omega_frd": [0.0, 0.0, 0.0],
     },
     "payload": {},  # pick and place: filled by the scenario
-    "ibvs": {},  # options of the Ch. 3 IBVS scenarios (sim.ibvs_run.IBVS_OPTIONS)
+    "ibvs": {},  # options of the Ch. 3 IBVS scenarios (sim.scenarios.ibvs.IBVS_OPTIONS)
     "max_position_m": 100.0,  # divergence bound on |p|
     "max_tilt_deg": 90.0,  # divergence bound on the tilt of b3 from n3
     "settle_time": 10.0,  # [s] start of the "after settle" metrics
@@ -66,31 +70,7 @@ def _full_simulator_gains(controller: str | None) -> dict:
     measured overrides with which the Ch. 5 designs fly it. They are written into
     config.toml like any gain, so a run's config reproduces it.
     """
-    from controllers.backstepping_common import FULL_SIMULATOR_GAINS
-
     return dict(FULL_SIMULATOR_GAINS.get(controller or DEFAULTS["controller"], {}))
-
-
-def _positive(key: str, value) -> float:
-    try:
-        value = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{key}: expected a number, got {value!r}") from exc
-    if not math.isfinite(value) or value <= 0:
-        raise ConfigError(f"{key}: must be a positive finite number, got {value}")
-    return value
-
-
-def _finite_vector(key: str, value, size: int) -> list[float]:
-    try:
-        out = [float(v) for v in value]
-    except (TypeError, ValueError) as exc:
-        raise ConfigError(f"{key}: expected {size} numbers, got {value!r}") from exc
-    if len(out) != size:
-        raise ConfigError(f"{key}: expected {size} numbers, got {len(out)}")
-    if not all(math.isfinite(v) for v in out):
-        raise ConfigError(f"{key}: values must be finite, got {out}")
-    return out
 
 
 class RunConfig(dict):
@@ -124,12 +104,14 @@ class RunConfig(dict):
     def validate(self, source: str = "config") -> None:
         """Check values; raise ConfigError naming the key."""
         for key in ("duration", "dt", "control_dt", "output_rate", "max_position_m"):
-            self[key] = _positive(f"{source}: {key}", self[key])
-        self["max_tilt_deg"] = _positive(f"{source}: max_tilt_deg", self["max_tilt_deg"])
+            self[key] = positive(f"{source}: {key}", self[key], error=ConfigError)
+        self["max_tilt_deg"] = positive(
+            f"{source}: max_tilt_deg", self["max_tilt_deg"], error=ConfigError
+        )
         self["settle_time"] = float(self["settle_time"])
         if self["motor_time_constant"] != 0:
-            self["motor_time_constant"] = _positive(
-                f"{source}: motor_time_constant", self["motor_time_constant"]
+            self["motor_time_constant"] = positive(
+                f"{source}: motor_time_constant", self["motor_time_constant"], error=ConfigError
             )
         if self["mode"] not in _MODES:
             raise ConfigError(f"{source}: mode must be one of {_MODES}, got {self['mode']!r}")
@@ -154,11 +136,11 @@ class RunConfig(dict):
         if unknown:
             raise ConfigError(f"{source}: initial has unknown key(s) {unknown}")
         for key in ("p_ned", "v_ned", "eta", "omega_frd"):
-            init[key] = _finite_vector(f"{source}: initial.{key}", init[key], 3)
+            init[key] = vector(f"{source}: initial.{key}", init[key], 3, error=ConfigError).tolist()
         if "alpha" in init:
-            init["alpha"] = _finite_vector(
-                f"{source}: initial.alpha", init["alpha"], len(init["alpha"])
-            )
+            init["alpha"] = vector(
+                f"{source}: initial.alpha", init["alpha"], error=ConfigError
+            ).tolist()
         if abs(init["eta"][1]) >= math.pi / 2:
             raise ConfigError(f"{source}: initial.eta pitch must be inside (-pi/2, pi/2)")
         for key in ("controller", "vehicle", "arm", "scenario", "arm_reference", "disturbance"):
@@ -169,8 +151,6 @@ class RunConfig(dict):
 
     def to_toml(self) -> str:
         """The fully resolved config as TOML text."""
-        import tomli_w
-
         return tomli_w.dumps(_tomlable(dict(self)))
 
 

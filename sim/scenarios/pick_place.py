@@ -23,7 +23,7 @@ than the 0.5 m the arm can reach. We therefore choose:
   the floor), 0.4 m x 0.4 m, centred 0.1 m beyond the cube along the vehicle's
   heading so the cube sits 0.05 m from its near edge.
 
-Any other arm: the extended pose comes from IK (``sim.ik``) to a point ahead of and
+Any other arm: the extended pose comes from IK (``sim.kinematics.ik``) to a point ahead of and
 below the arm's first moving joint (0.65 and 0.55 of the arm's reach), and the
 cube is grasped from above (its centre half a cube below the end effector). An arm
 that cannot reach that point (e.g. one that swings sideways) takes the closest pose
@@ -39,9 +39,11 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from sim.arm_reference import THESIS_ALPHA_HOME, is_thesis_arm
-from sim.ik import base_q, body_target_to_world, solve_ik
-from sim.references import PickAndPlaceReference
+from sim.kinematics.clearance import is_clear
+from sim.kinematics.home import home_configuration
+from sim.kinematics.ik import IKOptions, base_q, body_target_to_world, solve_ik
+from sim.references.arm import THESIS_ALPHA_HOME, is_thesis_arm
+from sim.references.vehicle import PickAndPlaceReference
 from uam_pin.errors import ConfigError
 from uam_pin.frames import T_FLIP
 
@@ -190,14 +192,12 @@ def home_pose(uam, alpha_extended=None) -> np.ndarray:
     """Home pose for pick-and-place.
 
     The thesis alpha_h for the thesis arm; else the home optimizer's pose
-    (``sim.home``) with the extra condition that the straight joint-space move to
+    (``sim.kinematics.home``) with the extra condition that the straight joint-space move to
     ``alpha_extended`` (default :func:`extended_pose`) stays below the mount plane
     and clear of the airframe; without that condition if it is infeasible.
     """
     if is_thesis_arm(uam):
         return THESIS_ALPHA_HOME.copy()
-    from sim.home import home_configuration
-
     ext = extended_pose(uam) if alpha_extended is None else alpha_extended
     try:
         return home_configuration(uam, clear_path_to=ext).alpha.copy()
@@ -222,12 +222,13 @@ def extended_pose(uam) -> np.ndarray:
     j1_frd = T_FLIP @ _first_moving_joint_flu(uam)
     target_frd = j1_frd + L * np.array([0.65, 0.0, 0.55])
     res = solve_ik(
-        uam, body_target_to_world(target_frd), q_base=uam.neutral_q(), tol=1e-7, best_effort=True
+        uam,
+        body_target_to_world(target_frd),
+        q_base=uam.neutral_q(),
+        options=IKOptions(tol=1e-7, best_effort=True),
     )
     # an arm that cannot reach ahead (e.g. one that swings sideways) keeps the closest pose
     # it can reach; the cube and the table go wherever its end effector ends up.
-    from sim.home import is_clear
-
     if not is_clear(uam, res.alpha):
         raise ConfigError(
             f"pick-and-place: the extended pose {np.round(res.alpha, 3).tolist()} of arm "

@@ -1,6 +1,6 @@
 """Named scenarios: fully resolved run configs of the thesis's simulations (Sec. 4.4, 5.5).
 
-Each entry is a partial config merged over ``sim.config.DEFAULTS``. Sources:
+Each entry is a partial config merged over ``sim.scenarios.config.DEFAULTS``. Sources:
 
 - ``hover``: a set-point at 1 m altitude from rest there; a smoke test of any UAM.
 - ``figure8-fixed-arm``: Sec. 4.4 scenario 1. p_d = [1.5 sin(2 pi t/10),
@@ -12,16 +12,19 @@ Each entry is a partial config merged over ``sim.config.DEFAULTS``. Sources:
   disturbances (the thesis states them for scenario 1; Ch. 5 applies them to all).
 - ``ibvs-line``, ``ibvs-line-turn``: Ch. 3, the bare IBVS vehicle of Table 3.2 over
   two parallel lines (Sec. 3.3) or a line with a 30 deg turn (Sec. 3.4), flown by the
-  image-based controller (``sim.ibvs_loop``, ``sim.ibvs_run``).
+  image-based controller; defined in ``sim.scenarios.ibvs``, flown by
+  ``sim.vision.closed_loop``.
 - ``pick-and-place``: Table 4.4 to 90 s (the last row starts at 80 s), with the
   cube of Table 4.2 picked on table 1 at 29 s and released on table 2 at 70 s
-  ("Extending" at 67 s read as "Extended"); tables placed by ``sim.pick_place``.
+  ("Extending" at 67 s read as "Extended"); tables placed by ``sim.scenarios.pick_place``.
 """
 
 from __future__ import annotations
 
+import copy
 import math
 
+from sim.scenarios.ibvs import IBVS_SCENARIOS
 from uam_pin.errors import ConfigError
 
 __all__ = ["SCENARIOS", "scenario_config", "scenario_lines"]
@@ -87,17 +90,7 @@ SCENARIOS: dict[str, dict] = {
     },
 }
 
-
-_IBVS_COMMON = {"vehicle": "ibvs", "arm": "none", "controller": "ibvs", "settle_time": 10.0}
-SCENARIOS["ibvs-line"] = {
-    "summary": "Ch. 3: hold height, lateral offset and heading over two parallel lines "
-    "from image features (20 s)",
-    "config": {**_IBVS_COMMON, "duration": 20.0, "ibvs": {}},
-}
-SCENARIOS["ibvs-line-turn"] = {
-    "summary": "Sec. 3.4: follow a line target with a 30 deg turn under a pitch profile (40 s)",
-    "config": {**_IBVS_COMMON, "duration": 40.0, "ibvs": {}},
-}
+SCENARIOS.update(IBVS_SCENARIOS)  # ibvs-line, ibvs-line-turn (defined in sim.scenarios.ibvs)
 
 
 def scenario_config(name: str) -> dict:
@@ -107,8 +100,6 @@ def scenario_config(name: str) -> dict:
             f"scenario: unknown scenario {name!r}; known: {', '.join(SCENARIOS)} "
             "(see `uam scenarios`)"
         )
-    import copy
-
     cfg = copy.deepcopy(SCENARIOS[name]["config"])
     cfg["scenario"] = name
     return cfg

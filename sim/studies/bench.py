@@ -37,15 +37,23 @@ import timeit
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
-__all__ = ["register", "run_bench", "measure_startup", "machine_info", "stats"]
+from controllers import CONTROLLERS, controller_class
+from sim.app.run import resolve_config
+from sim.io.run_folder import write_atomic
+from sim.scenarios.build import build
+from uam_pin.errors import ConfigError
+
+__all__ = ["run_bench", "measure_startup", "machine_info", "stats", "markdown_table", "write_bench"]
 
 #: (label, arm) pairs: the default 8-DOF UAM and a 6-DOF arm on the same vehicle.
 ARMS = (("thesis-8dof", "thesis"), ("so101-12dof", "so101"))
 SCENARIO = "figure8-moving-arm"
 #: Registered controllers that are not state feedback on ``VehicleState`` (own loop).
 NOT_STATE_FEEDBACK = {
-    "ibvs": "image-feature feedback: runs in the IBVS loop (sim.ibvs_loop), not this scenario",
+    "ibvs": "image-feature feedback: runs in the IBVS loop (sim.vision.closed_loop), "
+    "not this scenario",
 }
 STARTUP_ARGS = ("run", "hover", "--duration", "1", "--no-plots", "--no-replay", "--quiet")
 
@@ -63,8 +71,6 @@ def stats(values) -> dict:
 
 def machine_info() -> dict:
     """CPU model, core count and the versions that matter for the figures."""
-    import pinocchio as pin
-
     cpu = platform.processor() or platform.machine()
     try:
         out = subprocess.run(["lscpu"], capture_output=True, text=True, timeout=10).stdout
@@ -90,8 +96,6 @@ def machine_info() -> dict:
 
 def _bare_aba_us(setup, number: int) -> float:
     """Cost of one bare pin.aba call [us] on the setup's model at its initial state."""
-    import pinocchio as pin
-
     model = setup.uam.model
     data = model.createData()
     q, v = setup.q0, setup.v0
@@ -104,9 +108,6 @@ def _bare_aba_us(setup, number: int) -> float:
 
 
 def _setup(arm: str, controller: str, integrator: str, duration: float):
-    from sim.build import build
-    from sim.run import resolve_config
-
     cfg = resolve_config(
         SCENARIO,
         {"controller": controller, "arm": arm, "integrator": integrator, "duration": duration},
@@ -154,9 +155,6 @@ def run_bench(
     echo=print,
 ) -> dict:
     """All closed-loop measurements (and start-up unless ``startup=False``) as a dict."""
-    from controllers import CONTROLLERS, controller_class
-    from uam_pin.errors import ConfigError
-
     steps = 200 if quick else 2000
     repeat = 3 if quick else 5
     aba_number = 2000 if quick else 20000
@@ -300,33 +298,6 @@ def markdown_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-# ---------------------------------------------------------------------- command line
-def register(sub) -> None:
-    """Add ``uam bench`` to the subcommand parser ``sub``."""
-    p = sub.add_parser(
-        "bench",
-        help="time the closed loop per controller (ratio to a bare pin.aba) and the start-up",
-        description="Cost of one closed-loop step (physics + controller + recording) for the "
-        "default UAM and a 6-DOF arm, for every controller, with RK4 and semi-implicit Euler, "
-        "as microseconds, ratio to a bare pin.aba call of the same run, and real-time factor "
-        "at 1 kHz; plus the start-up time of `uam run hover --duration 1`, warm and cold.",
-    )
-    p.add_argument("--quick", action="store_true", help="fewer steps and repetitions")
-    p.add_argument("--out", default="bench.json", help="JSON output file (default: bench.json)")
-    p.add_argument("--controllers", help="comma-separated subset of the controllers")
-    p.add_argument("--no-startup", action="store_true", help="skip the start-up measurement")
-    p.add_argument("--markdown", action="store_true", help="also print a markdown table")
-    p.set_defaults(func=_cmd_bench)
-
-
-def _cmd_bench(args) -> int:
-    controllers = None if not args.controllers else args.controllers.split(",")
-    result = run_bench(quick=args.quick, controllers=controllers, startup=not args.no_startup)
-    out = Path(args.out)
-    tmp = out.with_name(out.name + ".tmp")
-    tmp.write_text(json.dumps(result, indent=2) + "\n")
-    tmp.replace(out)
-    if args.markdown:
-        print(markdown_table(result))
-    print(f"wrote {out}")
-    return 0
+def write_bench(result: dict, path: str | Path) -> Path:
+    """Write a :func:`run_bench` result as ``bench.json`` (atomically)."""
+    return write_atomic(path, json.dumps(result, indent=2) + "\n")

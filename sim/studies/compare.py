@@ -4,7 +4,7 @@ Every case is the same resolved run config (scenario, arm, vehicle, initial
 state, reference, disturbance, dt, seed, ...) with only ``controller`` changed.
 The cases run in parallel worker processes (``ProcessPoolExecutor`` with the
 ``spawn`` context: nothing of the parent's state leaks into a worker) and each
-writes an ordinary run folder ``OUT/<controller>/`` through :func:`sim.run.execute`.
+writes an ordinary run folder ``OUT/<controller>/`` through ``sim.app.run.execute``.
 Then the parent writes
 
 - ``comparison.csv`` and ``comparison.md``: one row per controller with its
@@ -75,6 +75,16 @@ from pathlib import Path
 
 import numpy as np
 
+from controllers import CONTROLLERS, controller_class
+from sim.app.run import execute, resolve_config
+from sim.core.disturbances import DISTURBANCE_KINDS
+from sim.core.status import RunStatus
+from sim.io.plots import pyplot, save_figure
+from sim.io.run_folder import prepare_out_dir, write_atomic
+from sim.scenarios.build import build
+from sim.scenarios.config import RunConfig
+from sim.scenarios.registry import scenario_config
+from sim.studies.status import CaseStatus
 from uam_pin.errors import ConfigError, UamError
 
 __all__ = [
@@ -87,7 +97,6 @@ __all__ = [
     "run_comparison",
     "error_sum",
     "summary_lines",
-    "register",
 ]
 
 #: Sec. 5.6: figure-8 with a continuously moving arm.
@@ -127,8 +136,8 @@ class CaseResult:
 
     Attributes:
         controller: registry name.
-        status: completed | diverged | interrupted (the run's) or unavailable | failed.
-        reason: why, for anything but "completed" (empty otherwise).
+        status: the run's ``RunStatus``, or ``CaseStatus`` unavailable / failed.
+        reason: why, for anything but completed (empty otherwise).
         out_dir: the case's run folder, None when nothing ran.
         metrics: the run's summary metrics (empty when nothing ran).
         wall_time_s: wall-clock time of the case, process start-up included [s].
@@ -136,7 +145,7 @@ class CaseResult:
     """
 
     controller: str
-    status: str
+    status: RunStatus | CaseStatus
     reason: str = ""
     out_dir: Path | None = None
     metrics: dict = field(default_factory=dict)
@@ -176,10 +185,6 @@ def _split_names(controllers: str | Sequence[str] | None) -> list[str]:
 
 def _plan(scenario: str, names: list[str], overrides: dict):
     """Validate everything before any output: (cfg or None, CaseResult or None) per name."""
-    from controllers import CONTROLLERS, controller_class
-    from sim.build import build
-    from sim.run import resolve_config
-
     unknown = [n for n in names if n not in CONTROLLERS]
     if unknown:
         raise ConfigError(
@@ -191,7 +196,7 @@ def _plan(scenario: str, names: list[str], overrides: dict):
         try:
             controller_class(name)
         except ConfigError as exc:  # registered, but its module is not there yet
-            plan.append((None, CaseResult(name, "unavailable", str(exc))))
+            plan.append((None, CaseResult(name, CaseStatus.UNAVAILABLE, str(exc))))
             continue
         cfg = resolve_config(scenario, {**overrides, "controller": name}, None)
         try:
@@ -199,7 +204,7 @@ def _plan(scenario: str, names: list[str], overrides: dict):
         except UamError:
             raise
         except Exception as exc:  # noqa: BLE001 - a controller under construction
-            plan.append((None, CaseResult(name, "failed", f"{type(exc).__name__}: {exc}")))
+            plan.append((None, CaseResult(name, CaseStatus.FAILED, f"{type(exc).__name__}: {exc}")))
             continue
         plan.append((cfg, None))
     return plan
@@ -214,19 +219,16 @@ def _run_case(cfg_data: dict, out_dir: str, plots: bool, replay: bool) -> dict:
 
 
 def _run_case_inner(cfg_data: dict, out_dir: str, plots: bool, replay: bool, started) -> dict:
-    from sim.config import RunConfig
-    from sim.run import execute
-
     try:
         cfg = RunConfig.from_dict(cfg_data, "compare")
         outcome = execute(cfg, Path(out_dir), plots=plots, replay=replay, progress=False)
     except KeyboardInterrupt:
-        return {"status": "interrupted", "reason": "interrupted before the run started",
+        return {"status": RunStatus.INTERRUPTED, "reason": "interrupted before the run started",
                 "out_dir": None, "metrics": {}, "wall_time_s": time.perf_counter() - started}
     except Exception as exc:  # noqa: BLE001 - recorded in the table, not fatal
         last = traceback.format_exc(limit=-1).strip().splitlines()[-1]
         done = Path(out_dir, "summary.json").is_file()
-        return {"status": "failed", "reason": f"{type(exc).__name__}: {exc} [{last}]",
+        return {"status": CaseStatus.FAILED, "reason": f"{type(exc).__name__}: {exc} [{last}]",
                 "out_dir": out_dir if done else None, "metrics": {},
                 "wall_time_s": time.perf_counter() - started}
     return {"status": outcome.status, "reason": outcome.reason, "out_dir": str(outcome.out_dir),
@@ -259,7 +261,7 @@ def run_comparison(
         controllers: names, as a list or "a,b,c" (default :data:`DEFAULT_CONTROLLERS`).
         arm: arm override (default: the scenario's, the thesis arm).
         duration: simulated time [s] (default: the scenario's).
-        disturbance: a kind of ``sim.disturbances`` (default :data:`DEFAULT_DISTURBANCE`),
+        disturbance: a kind of ``sim.core.disturbances`` (default :data:`DEFAULT_DISTURBANCE`),
             or "scenario" for the scenario's own.
         overrides: further run-config keys shared by every case (never ``controller``).
         jobs: worker processes (default min(cases, os.cpu_count())).
@@ -275,9 +277,6 @@ def run_comparison(
         ConfigError: unknown controller or scenario, a controller listed twice, a bad
             option or jobs < 1 -- before anything is written.
     """
-    from sim.disturbances import DISTURBANCE_KINDS
-    from sim.results import prepare_out_dir, write_atomic
-
     say = log or (lambda _msg: None)
     scenario = scenario or DEFAULT_SCENARIO
     names = _split_names(controllers)
@@ -290,8 +289,6 @@ def run_comparison(
     shared = dict(overrides or {})
     if "controller" in shared:
         raise ConfigError("overrides: 'controller' is what a comparison varies; use controllers=")
-    from sim.scenarios import scenario_config
-
     scenario_defaults = scenario_config(scenario)  # an unknown scenario raises here
     if disturbance == "scenario":
         disturbance = scenario_defaults.get("disturbance", "none")
@@ -346,7 +343,7 @@ def _run_all(runnable, out: Path, jobs: int, plots: bool, replay: bool, cases: d
         try:
             res = fut.result()
         except Exception as exc:  # noqa: BLE001 - e.g. a worker killed by the OS
-            res = {"status": "failed", "reason": f"{type(exc).__name__}: {exc}",
+            res = {"status": CaseStatus.FAILED, "reason": f"{type(exc).__name__}: {exc}",
                    "out_dir": None, "metrics": {}, "wall_time_s": float("nan")}
         cases[name] = CaseResult(
             name, res["status"], res["reason"] or "",
@@ -385,7 +382,9 @@ def _run_all(runnable, out: Path, jobs: int, plots: bool, replay: bool, cases: d
     for cfg in runnable:
         name = cfg["controller"]
         if name not in cases:
-            cases[name] = CaseResult(name, "interrupted", "the comparison was interrupted")
+            cases[name] = CaseResult(
+                name, RunStatus.INTERRUPTED, "the comparison was interrupted"
+            )
 
 
 def _fmt(value) -> str:
@@ -482,13 +481,11 @@ def _load_arrays(case: CaseResult) -> dict | None:
 
 def _plots(cases: list[CaseResult], out: Path, scenario: str, disturbance: str, say) -> list[Path]:
     """Fig. 5.20 (overlay and panels) and Fig. 5.21; matplotlib imported here only."""
-    from sim.plots import _plt, _save
-
     data = [(c, a) for c in cases if (a := _load_arrays(c)) is not None]
     if not data:
         say("  no case logged a position reference: no comparison plots")
         return []
-    plt = _plt()
+    plt = pyplot()
     title = f"{scenario}, disturbance {disturbance}"
     ref = max((a for _, a in data), key=lambda a: a["t"].shape[0])["p_ref_ned"]
     written = []
@@ -516,7 +513,8 @@ def _plots(cases: list[CaseResult], out: Path, scenario: str, disturbance: str, 
     ax.legend(loc="upper right", fontsize="small")
     extra = f"\n(leaves this window: {', '.join(clipped)})" if clipped else ""
     ax.set_title(f"2D position, {title}{extra}")
-    written.append(_finish(plt, fig, out / "paths_2d.png", _save))
+    fig.tight_layout()
+    written.append(save_figure(fig, out / "paths_2d.png"))
 
     # Fig. 5.20, one panel per controller (each with its own scale, like (a)-(e))
     n = len(data)
@@ -534,7 +532,8 @@ def _plots(cases: list[CaseResult], out: Path, scenario: str, disturbance: str, 
         ax.set_visible(False)
     axes.flat[0].legend(loc="upper right", fontsize="small")
     fig.suptitle(f"2D position per controller, {title}")
-    written.append(_finish(plt, fig, out / "paths_2d_panels.png", _save))
+    fig.tight_layout()
+    written.append(save_figure(fig, out / "paths_2d_panels.png"))
 
     # Fig. 5.21
     fig, (ax0, ax1) = plt.subplots(2, 1, figsize=(8, 7), sharex=True)
@@ -553,76 +552,9 @@ def _plots(cases: list[CaseResult], out: Path, scenario: str, disturbance: str, 
     ax1.grid(alpha=0.3)
     ax0.legend(loc="upper right", fontsize="small")
     ax0.set_title(f"Sum of absolute position errors, {title}")
-    written.append(_finish(plt, fig, out / "error_sum.png", _save))
-    return written
-
-
-def _finish(plt, fig, path: Path, save) -> Path:
     fig.tight_layout()
-    save(fig, path)
-    plt.close(fig)
-    return path
-
-
-# ---------------------------------------------------------------- command line
-
-
-def register(sub) -> None:
-    """Add ``uam compare`` to the ``uam`` subparsers (appended to sim.commands.REGISTRARS)."""
-    p = sub.add_parser(
-        "compare",
-        help="run several controllers on identical conditions; table and overlay plots "
-        "(thesis Sec. 5.6)",
-        description="Run the controllers on SCENARIO with the same config (only the controller "
-        "changes), in parallel processes. Writes OUT/<controller>/ run folders, "
-        "comparison.md/.csv and the plots of Figs. 5.20/5.21. See docs/compare.md.",
-    )
-    p.add_argument(
-        "scenario",
-        nargs="?",
-        default=DEFAULT_SCENARIO,
-        help=f"scenario name, see `uam scenarios` (default: {DEFAULT_SCENARIO})",
-    )
-    p.add_argument(
-        "--controllers",
-        default=",".join(DEFAULT_CONTROLLERS),
-        help=f"comma-separated names (default: {','.join(DEFAULT_CONTROLLERS)})",
-    )
-    p.add_argument("--arm", help="arm override (default: the scenario's, the thesis arm)")
-    p.add_argument("--duration", type=float, help="simulated time [s] (default: the scenario's)")
-    p.add_argument(
-        "--disturbance",
-        default=DEFAULT_DISTURBANCE,
-        help="none, ch4, ch5, eq4.29, eq4.30, eq4.29+4.30, or scenario (the scenario's own); "
-        "ch4 (default) is Sec. 4.4's 0.2 N / 0.2 N m; ch5, Sec. 5.5's 0.3, exceeds the "
-        "thesis vehicle's yaw authority (docs/compare.md)",
-    )
-    p.add_argument("--seed", type=int, help="random seed (default: 0)")
-    p.add_argument("--jobs", type=int, help="worker processes (default: min(cases, CPUs))")
-    p.add_argument("--out", help="folder (default: runs/compare-<scenario>-<disturbance>-<time>)")
-    p.add_argument("--no-plots", action="store_true", help="skip each case's plots/")
-    p.add_argument("--replay", action="store_true", help="write each case's replay.html")
-    p.add_argument("--quiet", action="store_true", help="only the final table")
-    p.set_defaults(func=_cmd_compare)
-
-
-def _cmd_compare(args) -> int:
-    overrides = {"seed": args.seed} if args.seed is not None else {}
-    cmp = run_comparison(
-        args.scenario,
-        args.controllers,
-        arm=args.arm,
-        duration=args.duration,
-        disturbance=args.disturbance,
-        overrides=overrides,
-        jobs=args.jobs,
-        out_dir=args.out,
-        plots=not args.no_plots,
-        replay=args.replay,
-        log=None if args.quiet else _flushed_print,
-    )
-    print(summary_lines(cmp))
-    return 0 if any(c.status == "completed" for c in cmp.cases) else 1
+    written.append(save_figure(fig, out / "error_sum.png"))
+    return written
 
 
 def summary_lines(cmp: Comparison) -> str:
@@ -648,7 +580,3 @@ def summary_lines(cmp: Comparison) -> str:
         )
     out.append(f"-> {cmp.out_dir} (comparison.md, comparison.csv, plots)")
     return "\n".join(out)
-
-
-def _flushed_print(msg: str) -> None:
-    print(msg, flush=True)

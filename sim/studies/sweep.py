@@ -45,13 +45,13 @@ random numbers); the run seed of a case is drawn from
 ``SeedSequence(seed, spawn_key=(1, s, crc32(grid point)))``, so each case has
 its own. Expansion is therefore deterministic and independent of the machine.
 
-Each case is one ``sim.run.execute`` (no plots, no replay) in
+Each case is one ``sim.app.run.execute`` (no plots, no replay) in
 ``OUT/cases/<case_id>/``; the driver writes ``case.json`` (parameters, status,
 metrics) when the case returns, and a rerun skips every case with a
 ``case.json``. A bad input (``ConfigError``: e.g. an option a controller rejects)
 becomes an ``error`` row, an exception inside a run a ``failed`` row, divergence
 a ``diverged`` row; none of them stops the sweep. At the end it writes
-``cases.csv`` (one row a case), ``plots/`` and ``report.md`` (``sim.sweep_report``).
+``cases.csv`` (one row a case), ``plots/`` and ``report.md`` (``sim.studies.sweep_report``).
 
 Runs on a local process pool (``forkserver``, imports preloaded) or, with
 ``scheduler``, on a Dask distributed cluster (one task a case; workers need only
@@ -65,20 +65,32 @@ import hashlib
 import itertools
 import json
 import math
+import multiprocessing as mp
+import os
+import socket
 import sys
+import tempfile
 import time
 import tomllib
 import traceback
 import zlib
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from uam_pin.errors import ConfigError, UamError
+from controllers import CONTROLLERS
+from sim.app.run import execute
+from sim.core.status import RunStatus
+from sim.io.run_folder import prepare_out_dir, write_atomic
+from sim.scenarios.config import DEFAULTS, RunConfig
+from sim.scenarios.registry import SCENARIOS, scenario_config
+from sim.studies.status import ERROR_STATUSES, CaseStatus
+from sim.studies.sweep_report import write_outputs
+from uam_pin.errors import SweepSpecError, UamError
 
 __all__ = [
-    "SweepSpecError",
     "SweepSpec",
     "Case",
     "SweepResult",
@@ -87,11 +99,8 @@ __all__ = [
     "expand_cases",
     "run_case",
     "run_sweep",
-    "register",
 ]
 
-#: Status of a case that did not produce a run (besides completed | diverged | interrupted).
-ERROR_STATUSES = ("error", "failed", "lost")
 #: Metrics that depend on the wall clock (excluded from reproducibility checks).
 WALL_CLOCK_METRICS = ("real_time_factor",)
 _VECTOR_INITIAL = ("p_ned", "v_ned", "eta", "omega_frd")
@@ -107,10 +116,6 @@ _TABLE_KEYS = (
 _DISTRIBUTIONS = ("uniform", "loguniform", "normal", "choice")
 _SPEC_SECTIONS = ("sweep", "base", "grid", "random", "success", "controllers")
 _SWEEP_KEYS = ("name", "scenario", "controller", "seed", "samples")
-
-
-class SweepSpecError(ConfigError):
-    """A sweep spec is malformed (the message names the file and the key)."""
 
 
 @dataclass(frozen=True)
@@ -224,8 +229,6 @@ def parse_spec(data: dict, source: str = "spec") -> SweepSpec:
     Raises:
         SweepSpecError: naming ``source`` and the offending key.
     """
-    from controllers import CONTROLLERS
-    from sim.scenarios import SCENARIOS
 
     def err(msg: str) -> SweepSpecError:
         return SweepSpecError(f"{source}: {msg}")
@@ -318,7 +321,6 @@ def _table(data: dict, key: str, err, where: str = "") -> dict:
 
 def _check_key(key: str, where: str, err) -> None:
     """An axis/base key must name a RunConfig key or a dotted entry of one of its tables."""
-    from sim.config import DEFAULTS
 
     head, _, tail = key.partition(".")
     if head not in DEFAULTS:
@@ -436,7 +438,6 @@ def _deep_merge(dst: dict, src: dict) -> dict:
 
 def _apply(config: dict, key: str, value) -> None:
     """Set axis ``key`` in a partial run config (offsets add to the resolved initial state)."""
-    from sim.config import DEFAULTS
 
     head, _, tail = key.partition(".")
     if not tail:
@@ -459,7 +460,6 @@ def _case_id(controller: str, config_data: dict) -> str:
 
 def expand_cases(spec: SweepSpec) -> list[Case]:
     """Every case of ``spec``, in a deterministic order (see the module docstring)."""
-    from sim.scenarios import scenario_config
 
     cases: list[Case] = []
     for controller in spec.controllers:
@@ -516,9 +516,6 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
         status (completed | diverged | interrupted | error | failed), reason,
         metrics, wall_time_s, cpu_time_s (of this process), host, pid.
     """
-    import os
-    import socket
-    import tempfile
 
     started = time.perf_counter()
     cpu_started = time.process_time()
@@ -529,7 +526,7 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
         "sample": case.sample,
         "seed": case.seed,
         "params": case.params,
-        "status": "failed",
+        "status": CaseStatus.FAILED,
         "reason": "",
         "metrics": {},
         "host": socket.gethostname(),
@@ -537,8 +534,6 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
     }
     tmp = None
     try:
-        from sim.config import RunConfig
-        from sim.run import execute
 
         cfg = RunConfig.from_dict(case.config_data, f"case {case.case_id}")
         if keep_runs:
@@ -551,11 +546,11 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
             status=outcome.status, reason=outcome.reason, metrics=_clean_metrics(outcome.metrics)
         )
     except UamError as exc:
-        record.update(status="error", reason=f"{type(exc).__name__}: {exc}")
+        record.update(status=CaseStatus.ERROR, reason=f"{type(exc).__name__}: {exc}")
     except Exception as exc:  # noqa: BLE001 - a failing case is a row, not the end of a sweep
         tb = traceback.extract_tb(exc.__traceback__)
         where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
-        record.update(status="failed", reason=f"{type(exc).__name__}: {exc}{where}")
+        record.update(status=CaseStatus.FAILED, reason=f"{type(exc).__name__}: {exc}{where}")
     finally:
         if tmp is not None:
             tmp.cleanup()
@@ -575,7 +570,7 @@ def _clean_metrics(metrics: dict) -> dict:
 
 def is_success(record: dict, success: dict) -> bool:
     """Completed, and every ``success`` bound holds (a missing or NaN metric fails)."""
-    if record["status"] != "completed":
+    if record["status"] != RunStatus.COMPLETED:
         return False
     for key, bound in success.items():
         value = record["metrics"].get(key)
@@ -603,7 +598,6 @@ def _load_record(path: Path, case: Case) -> dict | None:
 
 
 def _save_record(out_dir: Path, record: dict) -> None:
-    from sim.results import write_atomic
 
     path = out_dir / "cases" / record["case_id"] / "case.json"
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -611,14 +605,14 @@ def _save_record(out_dir: Path, record: dict) -> None:
 
 
 def _local_executor(workers: int):
-    import multiprocessing as mp
-    from concurrent.futures import ProcessPoolExecutor
 
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
     ctx = mp.get_context(method)
     if method == "forkserver":
         # Workers fork from a server that imported the simulator once (~2.5 s saved each).
-        ctx.set_forkserver_preload(["sim.sweep", "sim.run", "sim.build", "controllers"])
+        ctx.set_forkserver_preload(
+            ["sim.studies.sweep", "sim.app.run", "sim.scenarios.build", "controllers"]
+        )
     return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
 
@@ -650,7 +644,6 @@ def run_sweep(
     Returns:
         A :class:`SweepResult` with one record per case, in expansion order.
     """
-    from sim.results import prepare_out_dir
 
     out_dir = prepare_out_dir(Path(out_dir))
     cases = expand_cases(spec)
@@ -709,7 +702,6 @@ def run_sweep(
         out_dir, ordered, len(todo), skipped, wall, first[0] if first else float("nan")
     )
     if report:
-        from sim.sweep_report import write_outputs
 
         result.table, result.plots, result.report = write_outputs(spec, ordered, out_dir, result)
     return result
@@ -723,7 +715,7 @@ def _lost(case: Case, exc: BaseException) -> dict:
         "sample": case.sample,
         "seed": case.seed,
         "params": case.params,
-        "status": "lost",
+        "status": CaseStatus.LOST,
         "reason": f"worker lost: {type(exc).__name__}: {exc}",
         "metrics": {},
         "wall_time_s": float("nan"),
@@ -734,7 +726,6 @@ def _lost(case: Case, exc: BaseException) -> dict:
 
 
 def _run_pool(todo: list[Case], cases_dir: str, keep_runs: bool, workers: int, done) -> None:
-    from concurrent.futures import as_completed
 
     with _local_executor(workers) as pool:
         futures = {pool.submit(run_case, case, cases_dir, keep_runs): case for case in todo}
@@ -783,7 +774,6 @@ def _run_dask(todo: list[Case], cases_dir: str, keep_runs: bool, scheduler, done
 
 
 def _write_spec_copy(spec: SweepSpec, out_dir: Path, n_cases: int) -> None:
-    from sim.results import write_atomic
 
     info = {
         "name": spec.name,
@@ -800,104 +790,3 @@ def _write_spec_copy(spec: SweepSpec, out_dir: Path, n_cases: int) -> None:
         "cases": n_cases,
     }
     write_atomic(out_dir / "sweep.json", json.dumps(info, indent=1, default=str) + "\n")
-
-
-# ----------------------------------------------------------------------------- CLI
-
-
-def register(sub) -> None:
-    """Add ``uam sweep`` to the ``uam`` subcommands."""
-
-    p = sub.add_parser(
-        "sweep",
-        help="run a grid / Monte Carlo sweep of runs (local pool or Dask) -> cases.csv, "
-        "plots, report.md",
-        description="Expand SPEC.toml into cases (see docs/sweeps.md), run the ones not yet "
-        "recorded in --out, then write cases.csv, plots/ and report.md.",
-    )
-    p.add_argument("spec", help="sweep spec (TOML), e.g. examples/sweep_example.toml")
-    p.add_argument("--out", help="sweep folder (default: runs/sweep-<name>)")
-    p.add_argument(
-        "--workers",
-        type=int,
-        default=2,
-        help="local worker processes (0: in this process; default: 2)",
-    )
-    p.add_argument(
-        "--scheduler",
-        metavar="ADDRESS",
-        help="Dask scheduler address (e.g. tcp://10.0.0.1:8786); default: local pool",
-    )
-    p.add_argument(
-        "--duration", type=float, help="override the runs' duration [s] (default: the spec's)"
-    )
-    p.add_argument(
-        "--retry-failed",
-        action="store_true",
-        help="rerun recorded error/failed cases (completed/diverged are kept)",
-    )
-    p.add_argument(
-        "--no-run-folders",
-        action="store_true",
-        help="keep only case.json per case (workers without a shared file system)",
-    )
-    p.add_argument("--dry-run", action="store_true", help="print the cases and exit")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
-    p.set_defaults(func=_cmd_sweep)
-
-
-def _cmd_sweep(args) -> int:
-    if args.workers < 0:
-        raise SweepSpecError(f"--workers: expected >= 0, got {args.workers}")
-    overrides = {"duration": args.duration} if args.duration is not None else None
-    spec = load_spec(args.spec, overrides)
-    if args.dry_run:
-        cases = expand_cases(spec)
-        for case in cases:
-            print(
-                f"{case.index:5d} {case.case_id}  seed {case.seed}  "
-                f"{json.dumps(case.params, default=str)}"
-            )
-        print(f"{len(cases)} cases")
-        return 0
-    out = Path(args.out) if args.out else Path("runs") / f"sweep-{spec.name}"
-    try:
-        result = _run_cli_sweep(spec, out, args)
-    except KeyboardInterrupt:
-        print(
-            f"interrupted: the finished cases are recorded in {out}/cases; run the same "
-            "command again to resume",
-            file=sys.stderr,
-        )
-        return 130
-    return _print_summary(result)
-
-
-def _run_cli_sweep(spec: SweepSpec, out: Path, args) -> SweepResult:
-    return run_sweep(
-        spec,
-        out,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        progress=not args.quiet,
-        retry_failed=args.retry_failed,
-        keep_runs=not args.no_run_folders,
-    )
-
-
-def _print_summary(result: SweepResult) -> int:
-    n_ok = sum(r["success"] for r in result.records)
-    print(
-        f"{len(result.records)} cases ({result.ran} run, {result.skipped} already recorded) in "
-        f"{result.wall_time_s:.1f} s ({result.throughput_cases_per_min:.0f} cases/min); "
-        f"{n_ok} succeeded -> {result.report}"
-    )
-    lost = [r for r in result.records if r["status"] == "lost"]
-    if lost:
-        print(
-            f"{len(lost)} case(s) lost (a worker died: {lost[0]['reason']}); they are not "
-            "recorded: run the same command again to run them",
-            file=sys.stderr,
-        )
-        return 1
-    return 0

@@ -1,7 +1,7 @@
 """Outputs of a sweep: ``cases.csv``, summary plots and ``report.md``.
 
 - ``cases.csv``: one row a case, its parameters (vectors as ``key.0..2`` plus
-  ``key.norm``), status, success and the summary metrics of ``sim.metrics``.
+  ``key.norm``), status, success and the summary metrics of ``sim.io.metrics``.
 - ``plots/errors_by_controller.png``: distributions of the final and RMS
   position errors of the completed cases, per controller.
 - ``plots/success_vs_axes.png``: the success rate against each axis, one
@@ -10,18 +10,24 @@
   each axis at which it fails (failure rate per value or bin, and for numeric
   axes the largest value that still succeeded and the smallest that failed).
 
-matplotlib is imported only here, with the Agg backend.
+matplotlib is imported only when the plots are drawn (``sim.io.plots.pyplot``).
 """
 
 from __future__ import annotations
 
 import csv
+import io
 import math
 import re
 from collections import Counter, defaultdict
 from pathlib import Path
 
 import numpy as np
+
+from sim.core.status import RunStatus
+from sim.io.plots import pyplot, save_figure
+from sim.io.run_folder import write_atomic
+from sim.studies.status import CaseStatus
 
 __all__ = ["flat_row", "write_table", "read_table", "axis_groups", "write_outputs"]
 
@@ -61,16 +67,12 @@ def flat_row(record: dict, axis_keys: list[str]) -> dict:
 
 def write_table(records: list[dict], axis_keys: list[str], path: Path) -> Path:
     """Write ``cases.csv`` (empty cells for parameters a case does not have)."""
-    from sim.results import write_atomic
-
     rows = [flat_row(r, axis_keys) for r in records]
     columns: list[str] = []
     for row in rows:
         for key in row:
             if key not in columns:
                 columns.append(key)
-    import io
-
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=columns, lineterminator="\n")
     writer.writeheader()
@@ -134,7 +136,7 @@ def axis_groups(records: list[dict], key: str) -> list[tuple[str, list[dict], fl
 
 def _fail_kinds(records: list[dict]) -> str:
     c = Counter(
-        r["status"] if r["status"] != "completed" else "out of bounds"
+        r["status"] if r["status"] != RunStatus.COMPLETED else "out of bounds"
         for r in records
         if not r["success"]
     )
@@ -201,13 +203,16 @@ def _report(spec, records: list[dict], result, plots: list[Path]) -> str:
     for ctrl, rs in by_ctrl.items():
         st = Counter(r["status"] for r in rs)
         finals = [
-            r["metrics"].get("final_position_error_m") for r in rs if r["status"] == "completed"
+            r["metrics"].get("final_position_error_m")
+            for r in rs
+            if r["status"] == RunStatus.COMPLETED
         ]
         finals = [v for v in finals if v is not None]
         ok = sum(r["success"] for r in rs)
         lines.append(
-            f"| {ctrl} | {len(rs)} | {ok} ({100 * ok / len(rs):.0f} %) | {st['completed']} | "
-            f"{st['diverged']} | {st['error']} | {st['failed'] + st['lost']} | {_stats(finals)} |"
+            f"| {ctrl} | {len(rs)} | {ok} ({100 * ok / len(rs):.0f} %) | "
+            f"{st[RunStatus.COMPLETED]} | {st[RunStatus.DIVERGED]} | {st[CaseStatus.ERROR]} | "
+            f"{st[CaseStatus.FAILED] + st[CaseStatus.LOST]} | {_stats(finals)} |"
         )
     lines += ["", "## Conditions that make each controller fail", ""]
     for ctrl, rs in by_ctrl.items():
@@ -299,18 +304,14 @@ def _fmt_param(v) -> str:
 
 def _short_reason(record: dict) -> str:
     reason = record.get("reason") or ""
-    if record["status"] == "completed" and not reason:
+    if record["status"] == RunStatus.COMPLETED and not reason:
         return "completed outside the success bounds"
     reason = reason.splitlines()[0] if reason else record["status"]
     return reason if len(reason) <= 160 else reason[:157] + "..."
 
 
 def _plots(spec, records: list[dict], out: Path) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg", force=False)
-    import matplotlib.pyplot as plt
-
+    plt = pyplot()
     out.mkdir(parents=True, exist_ok=True)
     paths = []
     ctrls = list(dict.fromkeys(r["controller"] for r in records))
@@ -323,7 +324,7 @@ def _plots(spec, records: list[dict], out: Path) -> list[Path]:
             vals = [
                 r["metrics"].get(metric)
                 for r in records
-                if r["controller"] == c and r["status"] == "completed"
+                if r["controller"] == c and r["status"] == RunStatus.COMPLETED
             ]
             data.append([v for v in vals if v is not None and math.isfinite(v)])
         if any(data):
@@ -337,10 +338,7 @@ def _plots(spec, records: list[dict], out: Path) -> list[Path]:
         ax.set_ylabel(metric.rsplit("_", 1)[0] + " [" + metric.rsplit("_", 1)[1] + "]")
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    path = out / "errors_by_controller.png"
-    fig.savefig(path, dpi=90)
-    plt.close(fig)
-    paths.append(path)
+    paths.append(save_figure(fig, out / "errors_by_controller.png", dpi=90))
 
     keys = [k for k in spec.axis_keys() if any(k in r["params"] for r in records)]
     if keys:
@@ -371,17 +369,12 @@ def _plots(spec, records: list[dict], out: Path) -> list[Path]:
         ]
         axes.flat[0].legend(handles=handles, fontsize=7)
         fig.tight_layout()
-        path = out / "success_vs_axes.png"
-        fig.savefig(path, dpi=90)
-        plt.close(fig)
-        paths.append(path)
+        paths.append(save_figure(fig, out / "success_vs_axes.png", dpi=90))
     return paths
 
 
 def write_outputs(spec, records: list[dict], out_dir: Path, result):
     """Write cases.csv, plots/ and report.md; returns (table, plots, report) paths."""
-    from sim.results import write_atomic
-
     table = write_table(records, spec.axis_keys(), out_dir / "cases.csv")
     try:
         plots = _plots(spec, records, out_dir / "plots") if records else []

@@ -2,12 +2,12 @@
 
 Plant: ``UAM.load(vehicle="ibvs", arm=None)`` (Table 3.2: 2.3 kg, J = diag(0.03,
 0.03, 0.05)), forward dynamics ``pin.aba`` and RK4 on the manifold
-(``sim.integrator.rk4_step_aug``) with the controller state in the same RK4.
+(``sim.core.integrators.rk4_step_aug``) with the controller state in the same RK4.
 Inputs on the body: thrust ``u = K_T f_T`` along +z FLU (= -b3 FRD), torque
 ``T_FLIP tau_frd``, and the disturbance of eq. 2.22a: ``delta`` is defined in the
 virtual-camera frame, so the world force ``m R_z(psi) delta`` turns with the yaw.
 
-Sensing (sim/vision.py): features at 21.7 Hz and the outer-loop attitude at
+Sensing (``sim.vision.sensors``): features at 21.7 Hz and the outer-loop attitude at
 93.9 Hz, zero-order hold, Table 3.1 noise; the onboard virtual-camera transform
 uses the nominal focal length ``(1 + focal_error) lambda``. The inner PID loop reads
 the attitude and Euler rates at every RK4 stage (the autopilot's fast IMU loop).
@@ -28,8 +28,9 @@ resolve them. ``check_physics_rate`` raises the rate when asked for less.
 - ``f_T, u`` (N,); ``tau_frd`` (N,3) applied torque; ``phi_ref, theta_ref, psi_ref`` (N,);
 - ``footprint_ned`` (N,4,3) where the image corners' rays meet the target plane (replay);
 - ``lateral_error, height_error`` (N,) [m] w.r.t. the centre line and X3*;
-- ``target_lines_ned`` (N_lines, M, 3); scalars ``status`` ("completed" | "target_lost"
-  | "diverged"), ``t_lost`` (NaN unless lost), ``b_h, b_l, physics_rate_hz``.
+- ``target_lines_ned`` (N_lines, M, 3); scalars ``status`` (a ``RunStatus``: completed,
+  target_lost, diverged or interrupted), ``t_lost`` (NaN unless lost), ``b_h, b_l,
+  physics_rate_hz``.
 """
 
 from __future__ import annotations
@@ -50,44 +51,39 @@ from controllers.ibvs import (
     gain_condition_violations,
     inner_loop_poles,
 )
-from sim.integrator import rk4_step_aug
-from sim.vision import (
-    ATTITUDE_RATE_HZ,
+from sim.core.integrators import rk4_step_aug
+from sim.core.interrupt import STOP
+from sim.core.status import RunStatus
+from sim.vision.camera import Camera, camera_footprint
+from sim.vision.features import (
     EPSILON_LATERAL,
-    FEATURE_RATE_HZ,
-    TABLE_3_1_NOISE,
-    Camera,
-    IbvsSensors,
-    LineTarget,
-    NoiseSpec,
-    VisionError,
-    camera_footprint,
     desired_mu,
-    initial_placement_thesis,
     moment_features,
-    piecewise_linear_lines,
     true_features,
     virtual_lines_exact,
 )
-from uam_pin.errors import ConfigError
+from sim.vision.sensors import (
+    ATTITUDE_RATE_HZ,
+    FEATURE_RATE_HZ,
+    TABLE_3_1_NOISE,
+    IbvsSensors,
+    NoiseSpec,
+)
+from sim.vision.targets import LineTarget
+from uam_pin import UAM
+from uam_pin.errors import ConfigError, VisionError
 from uam_pin.frames import T_FLIP, from_thesis
+from uam_pin.model import GRAVITY
 from uam_pin.rotations import euler_zyx
 
 __all__ = [
     "PitchProfile",
     "IbvsScenario",
-    "make_scenario",
-    "SCENARIOS",
-    "NOISE_PRESETS",
     "true_parameters",
     "check_physics_rate",
+    "ibvs_model",
     "simulate_ibvs",
-    "ibvs_metrics",
-    "THESIS_BOUNDS",
-    "plot_ibvs",
 ]
-
-GRAVITY = 9.81
 
 
 @dataclass(frozen=True)
@@ -150,79 +146,6 @@ class IbvsScenario:
     tau_max_frd: tuple | None = None
 
 
-def _ibvs_line(**kw) -> IbvsScenario:
-    p0 = kw.pop("p0_ned", (-0.3, 0.0, -5.0))
-    X3 = kw.get("X3_star", 6.0)
-    lam = kw.get("focal_px", 415.0)
-    target = kw.pop("target", None) or initial_placement_thesis(
-        p0_ned=p0, X3_star=X3, focal_px=lam, epsilon=kw.get("epsilon", EPSILON_LATERAL)
-    )
-    return IbvsScenario(name="ibvs-line", target=target, p0_ned=tuple(p0), **kw)
-
-
-def _ibvs_line_turn(**kw) -> IbvsScenario:
-    """Sec. 3.4 turn, in simulation: 2 lines with a 30 deg turn 5 m ahead, start above the
-    first leg (0.1 m off, at X3* = 6 m, estimates at hover), pitch -0.04 rad for 3 s at
-    t = 5 s, +0.04 rad for 3 s at t = 16 s (1.2 m/s cruise), 30 s, no noise by default."""
-    target = kw.pop("target", None) or piecewise_linear_lines(
-        heading_rad=0.0, turn_rad=math.radians(30.0), turn_point_ned=(5.0, 0.0)
-    )
-    defaults = dict(
-        p0_ned=(0.0, 0.1, -6.0),
-        pitch=PitchProfile(((5.0, 8.0, -0.04), (16.0, 19.0, 0.04))),
-        duration=30.0,
-        require_parallel=False,
-        D_h_hat0=0.54,
-        D_l_hat0=0.11,
-        noise=NoiseSpec(),  # Table 3.1 noise loses the target within 1 s (docs/errata/ch3.md)
-    )
-    defaults.update(kw)
-    return IbvsScenario(name="ibvs-line-turn", target=target, **defaults)
-
-
-#: name -> builder(**overrides)
-SCENARIOS: dict[str, Callable[..., IbvsScenario]] = {
-    "ibvs-line": _ibvs_line,
-    "ibvs-line-turn": _ibvs_line_turn,
-}
-
-
-#: Named noise settings. "table3.1": the printed means and standard deviations.
-#: "table3.1-psd": the printed means with std sqrt(PSD f_s) from the "Mean PSD" column
-#: (how Simulink's band-limited white noise turns a noise power into a variance);
-#: the two columns disagree for e_h, e_l and phi (docs/errata/ch3.md). "none": no noise.
-NOISE_PRESETS: dict[str, NoiseSpec] = {
-    "table3.1": TABLE_3_1_NOISE,
-    "table3.1-psd": NoiseSpec(
-        e_h=(7.85e-4, math.sqrt(10 ** (-45.0 / 10) * 21.7)),
-        e_l=(-0.0498, math.sqrt(10 ** (-36.3 / 10) * 21.7)),
-        e_psi=(7.14e-4, math.sqrt(10 ** (-76.5 / 10) * 21.7)),
-        phi=(-0.0026, math.sqrt(10 ** (-109.0 / 10) * 93.9)),
-        theta=(0.0159, math.sqrt(10 ** (-94.6 / 10) * 93.9)),
-    ),
-    "none": NoiseSpec(),
-}
-
-
-def make_scenario(name: str, **overrides) -> IbvsScenario:
-    """Build scenario ``name`` ("ibvs-line" | "ibvs-line-turn") with field overrides.
-
-    ``noise`` may be a ``NoiseSpec`` or a key of ``NOISE_PRESETS``.
-    """
-    if isinstance(overrides.get("noise"), str):
-        key = overrides["noise"]
-        if key not in NOISE_PRESETS:
-            raise ConfigError(f"ibvs: unknown noise {key!r}; known: {', '.join(NOISE_PRESETS)}")
-        overrides["noise"] = NOISE_PRESETS[key]
-    if name not in SCENARIOS:
-        raise ConfigError(f"ibvs: unknown scenario {name!r}; known: {', '.join(SCENARIOS)}")
-    known = set(IbvsScenario.__dataclass_fields__) - {"name"}
-    for k in overrides:
-        if k not in known:
-            raise ConfigError(f"ibvs: unknown scenario option {k!r}; known: {sorted(known)}")
-    return SCENARIOS[name](**overrides)
-
-
 def true_parameters(sc: IbvsScenario, m: float = 2.3) -> dict[str, float]:
     """D_h, b_h (below eq. 3.3) and D_l, b_l (below eq. 3.7, with epsilon) of a scenario.
 
@@ -252,10 +175,14 @@ def check_physics_rate(
     return float(1000.0 * math.ceil(need / 1000.0)), lam
 
 
-def _load_model():
-    from uam_pin import UAM
+def ibvs_model(uam: UAM | None = None) -> tuple:
+    """(pin.Model, mass [kg], J (3, 3) [kg m^2]) of the bare IBVS vehicle (Table 3.2).
 
-    uam = UAM.load(vehicle="ibvs", arm=None)
+    Args:
+        uam: the loaded ``UAM.load(vehicle="ibvs", arm=None)``; None loads it.
+    """
+    if uam is None:
+        uam = UAM.load(vehicle="ibvs", arm=None)
     return uam.model, float(uam.total_mass), np.array(uam.vehicle_inertia(np.zeros(0))[1])
 
 
@@ -303,11 +230,12 @@ def simulate_ibvs(
     """Run the closed loop of one scenario; see the module docstring for the result keys.
 
     Args:
-        sc: the scenario (``make_scenario``).
+        sc: the scenario (``sim.scenarios.ibvs.make_scenario``).
         seed: seed of the noise Generator.
         enforce_rate: raise the physics rate to resolve the inner-loop poles
             (``check_physics_rate``); False keeps ``sc.physics_rate_hz`` as given.
-        model_data: optional (pin.Model, mass, J (3,3)) to reuse a loaded model.
+        model_data: optional (pin.Model, mass, J (3,3)) to reuse a loaded model
+            (``ibvs_model``).
 
     Raises:
         VisionError: fewer than two lines, non-parallel lines for ``ibvs-line``,
@@ -326,7 +254,7 @@ def simulate_ibvs(
         val = getattr(sc, k)
         if not (math.isfinite(val) and val > 0):
             raise ConfigError(f"ibvs: {k} must be > 0, got {val!r}")
-    model, m, J = model_data if model_data is not None else _load_model()
+    model, m, J = model_data if model_data is not None else ibvs_model()
     data = model.createData()
     ctrl = IbvsController(m, J, sc.gains, D_h_hat0=sc.D_h_hat0, D_l_hat0=sc.D_l_hat0)
     rate = float(sc.physics_rate_hz)
@@ -386,7 +314,7 @@ def simulate_ibvs(
     for k in scalars:
         rec[k] = np.full(n_out, np.nan)
 
-    status, t_lost = "completed", math.nan
+    status, t_lost = RunStatus.COMPLETED, math.nan
     Rw, eta, eta_dot = _state(q, v)
     p_ned = T_FLIP @ q[0:3]
     R_ned = T_FLIP @ np.array(Rw) @ T_FLIP
@@ -402,7 +330,7 @@ def simulate_ibvs(
         R_ned = T_FLIP @ np.array(Rw) @ T_FLIP
         eta_held, feat, _ = sensors.update(t, p_ned, R_ned, np.array(eta))
         if not feat.visible:
-            status, t_lost = "target_lost", t
+            status, t_lost = RunStatus.TARGET_LOST, t
             break
         r = IbvsReference(sc.pitch(t))
         s_meas = feat.s
@@ -441,6 +369,9 @@ def simulate_ibvs(
             i_out += 1
         if k == n_steps:
             break
+        if STOP.signum:  # SIGINT / SIGTERM (sim.app.signals): end between two steps
+            status = RunStatus.INTERRUPTED
+            break
         eta_o = eta_held
 
         def deriv(qs, vs, zs, sdt, s_meas=s_meas, eta_o=eta_o, r=r, t=t):
@@ -468,7 +399,7 @@ def simulate_ibvs(
 
         q, v, xc = rk4_step_aug(model, q, v, xc, dt, deriv)
         if not (math.isfinite(float(q.sum() + v.sum())) and abs(q[2]) < 1e4):
-            status = "diverged"
+            status = RunStatus.DIVERGED
             break
 
     out = {k: a[:i_out] for k, a in rec.items()}
@@ -492,146 +423,3 @@ def simulate_ibvs(
     return out
 
 
-#: The thesis's claims for ibvs-line after 10 s (Sec. 3.3).
-THESIS_BOUNDS = {
-    "ibvs_abs_e_psi_max": 0.003,
-    "ibvs_abs_e_l_max": 0.012,
-    "ibvs_abs_e_h_max": 0.02,
-    "ibvs_lateral_error_max": 0.035,
-    "ibvs_height_error_max": 0.02,
-}
-
-
-def ibvs_metrics(result: dict, t_settle: float = 10.0) -> dict:
-    """The ibvs_* metrics after ``t_settle`` [s] (thesis Sec. 3.3 claims in ``THESIS_BOUNDS``).
-
-    Feature errors are the noise-free ones (true image), since Table 3.1 noise alone
-    (std 0.18 on e_l) exceeds the printed bounds; the measured ones are reported too.
-    ``ibvs_p3_final`` is the last NED height [m] (thesis: -6).
-    """
-    t = result["t"]
-    sel = t >= t_settle
-    out: dict = {"ibvs_status": result["status"], "ibvs_t_lost": float(result["t_lost"])}
-    if not np.any(sel):
-        return out
-    ft = result["features_true"][sel]
-    fm = result["features"][sel]
-    out.update(
-        ibvs_abs_e_psi_max=float(np.max(np.abs(ft[:, 0]))),
-        ibvs_abs_e_h_max=float(np.max(np.abs(ft[:, 1] - 1.0))),
-        ibvs_abs_e_l_max=float(np.max(np.abs(ft[:, 2]))),
-        ibvs_meas_abs_e_psi_max=float(np.max(np.abs(fm[:, 0]))),
-        ibvs_meas_abs_e_h_max=float(np.max(np.abs(fm[:, 1] - 1.0))),
-        ibvs_meas_abs_e_l_max=float(np.max(np.abs(fm[:, 2]))),
-        ibvs_p3_final=float(result["p_ned"][-1, 2]),
-        ibvs_p3_mean=float(np.mean(result["p_ned"][sel, 2])),
-        ibvs_lateral_error_max=float(np.max(np.abs(result["lateral_error"][sel]))),
-        ibvs_height_error_max=float(np.max(np.abs(result["height_error"][sel]))),
-        ibvs_lateral_error_mean=float(np.mean(result["lateral_error"][sel])),
-        ibvs_height_error_mean=float(np.mean(result["height_error"][sel])),
-        ibvs_D_h_hat_final=float(result["est_D_h_hat"][-1]),
-        ibvs_D_l_hat_final=float(result["est_D_l_hat"][-1]),
-        ibvs_D_h_true=float(result["D_h"][-1]),
-        ibvs_D_l_true=float(result["D_l"][-1]),
-    )
-    return out
-
-
-def plot_ibvs(result: dict, out_dir, dpi: int = 110) -> list:
-    """Figure 3.2 (a-f) as PNG files in ``out_dir``; returns the paths.
-
-    (a) feature errors, (b) velocity estimation errors, (c) disturbance estimates,
-    (d) outer-loop inputs phi*, theta*, psi*, f_T, (e) position, (f) top view.
-    """
-    from pathlib import Path
-
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    t = result["t"]
-    paths = []
-
-    def save(fig, name):
-        p = out_dir / name
-        fig.tight_layout()
-        fig.savefig(p, dpi=dpi)
-        plt.close(fig)
-        paths.append(p)
-
-    fm, ft = result["features"], result["features_true"]
-    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
-    for i, (lab, off) in enumerate(((r"$e_\psi$ [rad]", 0.0), ("$e_h$", 1.0), ("$e_l$", 0.0))):
-        ax[i].plot(t, fm[:, i] - off, lw=0.6, alpha=0.6, label="measured")
-        ax[i].plot(t, ft[:, i] - off, lw=1.2, label="true")
-        ax[i].set_ylabel(lab)
-        ax[i].grid(True)
-    ax[0].legend()
-    ax[-1].set_xlabel("t [s]")
-    ax[0].set_title("Fig. 3.2a feature error")
-    save(fig, "fig3_2a_features.png")
-
-    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(7, 4.5))
-    ax[0].plot(t, result["v_h"] - result["est_v_h_hat"])
-    ax[0].set_ylabel(r"$\tilde v_h$ [1/s]")
-    ax[1].plot(t, result["v_l"] - result["est_v_l_hat"])
-    ax[1].set_ylabel(r"$\tilde v_l$ [1/s]")
-    for a in ax:
-        a.grid(True)
-    ax[-1].set_xlabel("t [s]")
-    ax[0].set_title("Fig. 3.2b velocity estimation error")
-    save(fig, "fig3_2b_velocity_error.png")
-
-    fig, ax = plt.subplots(2, 1, sharex=True, figsize=(7, 4.5))
-    for a, k in zip(ax, ("h", "l"), strict=True):
-        a.plot(t, result[f"est_D_{k}_hat"], label=rf"$\hat D_{k}$")
-        a.plot(t, result[f"D_{k}"], "--", label=rf"$D_{k}$")
-        a.legend()
-        a.grid(True)
-    ax[-1].set_xlabel("t [s]")
-    ax[0].set_title("Fig. 3.2c disturbance estimates")
-    save(fig, "fig3_2c_disturbance.png")
-
-    fig, ax = plt.subplots(4, 1, sharex=True, figsize=(7, 7))
-    for a, k, lab in zip(ax, ("phi_ref", "theta_ref", "psi_ref", "f_T"),
-                         (r"$\phi^*$ [rad]", r"$\theta^*$ [rad]", r"$\psi^*$ [rad]", "$f_T$"),
-                         strict=True):  # fmt: skip
-        a.plot(t, result[k])
-        a.set_ylabel(lab)
-        a.grid(True)
-    ax[-1].set_xlabel("t [s]")
-    ax[0].set_title("Fig. 3.2d outer-loop control inputs")
-    save(fig, "fig3_2d_inputs.png")
-
-    p = result["p_ned"]
-    fig, ax = plt.subplots(3, 1, sharex=True, figsize=(7, 6))
-    for i in range(3):
-        ax[i].plot(t, p[:, i])
-        ax[i].set_ylabel(f"$p^n_{i + 1}$ [m]")
-        ax[i].grid(True)
-    ax[-1].set_xlabel("t [s]")
-    ax[0].set_title("Fig. 3.2e vehicle position")
-    save(fig, "fig3_2e_position.png")
-
-    fig, ax = plt.subplots(figsize=(6, 6))
-    lines = result.get("target_lines_ned")
-    if lines is not None:
-        lo = np.min(p[:, :2], axis=0) - 2.0
-        hi = np.max(p[:, :2], axis=0) + 2.0
-        for ln in lines:
-            ax.plot(ln[:, 1], ln[:, 0], "k-", lw=1)
-        ax.set_xlim(lo[1], hi[1])
-        ax.set_ylim(lo[0], hi[0])
-    ax.plot(p[:, 1], p[:, 0], "C0", label="vehicle")
-    ax.plot(p[0, 1], p[0, 0], "go", label="start")
-    ax.set_xlabel("$p^n_2$ (east) [m]")
-    ax.set_ylabel("$p^n_1$ (north) [m]")
-    ax.set_aspect("equal")
-    ax.legend()
-    ax.grid(True)
-    ax.set_title("Fig. 3.2f top view")
-    save(fig, "fig3_2f_top_view.png")
-    return paths

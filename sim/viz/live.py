@@ -4,7 +4,7 @@
   own, bound to 127.0.0.1 only. A busy port falls back to the next free one
   (printed); when none of ``PORT_TRIES`` ports is free, ``UamError``.
 - ``serve_run(run_dir)``: loads a run folder, sends its scene and animation
-  (the same commands as ``replay.html``, see ``sim.replay``), prints the URL and
+  (the same commands as ``replay.html``, see ``sim.viz.replay``), prints the URL and
   plays it until Ctrl-C.
 - ``LiveView``: streams a running simulation. The simulator calls
   ``update(t, q, extras)`` every step; the call only compares clocks and, at most
@@ -19,15 +19,30 @@ from __future__ import annotations
 
 import atexit
 import os
+import select
 import socket
 import subprocess
 import sys
+import tempfile
 import threading
 import time
+import webbrowser
 from pathlib import Path
 
 import numpy as np
+import pinocchio as pin
 
+from sim.viz.replay import build_scene, load_run_folder
+from sim.viz.scene import (
+    COLORS,
+    THRUST_ARROW_AT_HOVER,
+    draw_line,
+    node_path,
+    recording_viewer,
+    stage,
+    static_scene,
+    thrust_arrow_length,
+)
 from uam_pin.errors import UamError
 
 __all__ = ["MeshcatServer", "serve_run", "LiveView", "DEFAULT_WEB_PORT", "PORT_TRIES"]
@@ -104,15 +119,13 @@ class MeshcatServer:
 
     def _start(self, zmq_port: int, timeout_s: float) -> tuple[bool, str]:
         """Start the bridge child; (True, "") once it serves, else (False, why)."""
-        import select
-        import tempfile
-
         env = dict(os.environ)
-        root = str(Path(__file__).resolve().parent.parent)
+        root = str(Path(__file__).resolve().parents[2])  # the project root (sim/viz/live.py)
         env["PYTHONPATH"] = root + os.pathsep + env.get("PYTHONPATH", "")
         self._stderr = tempfile.TemporaryFile()
         self._proc = subprocess.Popen(
-            [sys.executable, "-u", "-m", "sim.live", "--bridge", str(self.port), str(zmq_port)],
+            [sys.executable, "-u", "-m", "sim.viz.live", "--bridge", str(self.port),
+             str(zmq_port)],
             stdout=subprocess.PIPE,
             stderr=self._stderr,
             bufsize=0,  # unbuffered: select() must see every line still unread
@@ -211,8 +224,6 @@ def serve_run(
     Raises:
         UamError: not a run folder, or no free port.
     """
-    from sim.replay import build_scene, load_run_folder
-
     uam, arrays, summary, _config = load_run_folder(run_dir)
     commands, info = build_scene(uam, arrays, summary=summary, fps=fps, play=True)
     server = MeshcatServer(port)
@@ -228,8 +239,6 @@ def serve_run(
         flush=True,
     )
     if open_browser:
-        import webbrowser
-
         webbrowser.open(server.url, new=2)
     if not block:
         return server
@@ -271,10 +280,6 @@ class LiveView:
         server: MeshcatServer | None = None,
         reference_world: np.ndarray | None = None,
     ) -> None:
-        import pinocchio as pin
-
-        from sim import replay
-
         if not (np.isfinite(fps) and fps > 0):
             raise UamError(f"LiveView: fps must be positive, got {fps}")
         self._owns_server = server is None
@@ -283,35 +288,25 @@ class LiveView:
         self.realtime = bool(realtime)
         self.period_s = 1.0 / float(fps)
         self.uam = uam
-        self._pin = pin
-        self._replay = replay
-        # Static scene: the robot and, if given, tables and cube.
-        window = replay.RecordingWindow()
-        import meshcat
-
-        vis = meshcat.Visualizer(window=window)
-        self.geom_model = replay.visual_model(uam)
-        viz = replay.UamMeshcatVisualizer(uam.model, None, self.geom_model)
-        viz.initViewer(viewer=vis)
-        viz.loadViewerModel(rootNodeName=replay.ROOT_NODE)
-        viz.display(uam.neutral_q() if hasattr(uam, "neutral_q") else pin.neutral(uam.model))
-        self._add_static(vis, scene or {})
+        # Static scene: the robot, the thrust arrow and, if given, the tables.
+        window, vis = recording_viewer()
+        q0 = uam.neutral_q()
+        viz = static_scene(vis, uam, q0, scene)
         if reference_world is not None and len(reference_world) > 1:
-            replay._line(vis, "paths/reference", reference_world, replay._COLORS["reference"])
-        q0 = uam.neutral_q() if hasattr(uam, "neutral_q") else pin.neutral(uam.model)
+            draw_line(vis, "paths/reference", reference_world, COLORS["reference"])
         span = [np.asarray(q0[:3])[None], np.array([[1.5, 1.5, 1.5], [-1.5, -1.5, 0.0]])]
         span += [
             np.asarray(tb["center_world"], float)[None] for tb in (scene or {}).get("tables") or []
         ]
         if reference_world is not None:
             span.append(np.asarray(reference_world, float).reshape(-1, 3))
-        replay.stage(vis, np.vstack(span), look_at_origin=True)
+        stage(vis, np.vstack(span), look_at_origin=True)
         for command in window.commands:
             self.server.send(command)
-        self._joint_paths = [
-            (j, meshcat.path.Path(("meshcat",)).append(node).lower())
-            for j, node in viz.joint_nodes()
-        ]
+        self._joint_paths = [(j, node_path(node)) for j, node in viz.joint_nodes()]
+        # The cube is drawn when its first pose arrives (extras["payload_world"]).
+        self._cube_size = float((scene or {}).get("cube_size", 0.1))
+        self._cube_drawn = False
         self._data = uam.model.createData()
         self._flown: list[np.ndarray] = []
         self._last_line_wall = 0.0
@@ -332,30 +327,6 @@ class LiveView:
     def __call__(self, t: float, q: np.ndarray, extras: dict | None = None) -> None:
         """Same as ``update`` (the simulator calls ``live(t, q, extras)``)."""
         self.update(t, q, extras)
-
-    def _add_static(self, vis, scene: dict) -> None:
-        import meshcat.geometry as mg
-
-        from sim.replay import _COLORS, _translation, _y_to_z
-
-        vis["thrust/shaft"].set_object(
-            mg.Cylinder(0.8, 0.008), mg.MeshLambertMaterial(color=_COLORS["thrust"])
-        )
-        vis["thrust/shaft"].set_transform(_y_to_z(np.array([0.0, 0.0, 0.4])))
-        vis["thrust/head"].set_object(
-            mg.Cylinder(0.2, radiusTop=0.0, radiusBottom=0.025),
-            mg.MeshLambertMaterial(color=_COLORS["thrust"]),
-        )
-        vis["thrust/head"].set_transform(_y_to_z(np.array([0.0, 0.0, 0.9])))
-        for i, table in enumerate(scene.get("tables") or [], start=1):
-            vis[f"scene/table_{i}"].set_object(
-                mg.Box(list(map(float, table["size"]))),
-                mg.MeshLambertMaterial(color=_COLORS["table"]),
-            )
-            vis[f"scene/table_{i}"].set_transform(_translation(np.asarray(table["center_world"])))
-        # The cube is drawn when its first pose arrives (extras["payload_world"]).
-        self._cube_size = float(scene.get("cube_size", 0.1))
-        self._cube_drawn = False
 
     # ------------------------------------------------------------ simulation thread
 
@@ -435,10 +406,9 @@ class LiveView:
 
     def _send_state(self, t: float, q: np.ndarray, extras: dict) -> None:
         import meshcat.geometry as mg
+        from meshcat.commands import SetObject
+        from meshcat.path import Path as McPath
 
-        from sim.replay import _COLORS, THRUST_ARROW_AT_HOVER, _path
-
-        pin = self._pin
         if not np.all(np.isfinite(q)):
             return
         pin.forwardKinematics(self.uam.model, self._data, q)
@@ -451,21 +421,18 @@ class LiveView:
         u = extras.get("thrust", extras.get("u"))
         length = THRUST_ARROW_AT_HOVER
         if u is not None and np.isfinite(u):
-            length = max(THRUST_ARROW_AT_HOVER * float(u) / (self.uam.total_mass * 9.81), 1e-3)
+            length = float(thrust_arrow_length(float(u), self.uam.total_mass))
         self.server.send(
             {
                 "type": "set_transform",
-                "path": _path("thrust"),
+                "path": node_path("thrust"),
                 "matrix": _matrix(base @ np.diag([1.0, 1.0, length, 1.0])),
             }
         )
         payload = extras.get("payload_world")
         if payload is not None and not self._cube_drawn:
-            from meshcat.commands import SetObject
-            from meshcat.path import Path as McPath
-
             c = self._cube_size
-            box = mg.Mesh(mg.Box([c, c, c]), mg.MeshLambertMaterial(color=_COLORS["cube"]))
+            box = mg.Mesh(mg.Box([c, c, c]), mg.MeshLambertMaterial(color=COLORS["cube"]))
             self.server.send(SetObject(box, path=McPath(("meshcat", "scene", "cube"))).lower())
             self._cube_drawn = True
         if payload is not None:
@@ -473,17 +440,14 @@ class LiveView:
             P[:3, :3] = pin.Quaternion(np.asarray(payload[3:7], dtype=float)).toRotationMatrix()
             P[:3, 3] = payload[:3]
             self.server.send(
-                {"type": "set_transform", "path": _path("scene/cube"), "matrix": _matrix(P)}
+                {"type": "set_transform", "path": node_path("scene/cube"), "matrix": _matrix(P)}
             )
         self._flown.append(np.array(q[:3]))
         now = time.monotonic()
         if now - self._last_line_wall > 1.0 and len(self._flown) > 1:
             self._last_line_wall = now
             pts = np.array(self._flown[-4000:], dtype=np.float32).T
-            line = mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=_COLORS["flown"]))
-            from meshcat.commands import SetObject
-            from meshcat.path import Path as McPath
-
+            line = mg.Line(mg.PointsGeometry(pts), mg.LineBasicMaterial(color=COLORS["flown"]))
             self.server.send(SetObject(line, path=McPath(("meshcat", "paths", "flown"))).lower())
         self.frames_sent += 1
 
@@ -524,5 +488,5 @@ if __name__ == "__main__":
     if len(sys.argv) == 4 and sys.argv[1] == "--bridge":
         _bridge_main(int(sys.argv[2]), int(sys.argv[3]))
     else:
-        print("usage: python -m sim.live --bridge WEB_PORT ZMQ_PORT", file=sys.stderr)
+        print("usage: python -m sim.viz.live --bridge WEB_PORT ZMQ_PORT", file=sys.stderr)
         sys.exit(2)

@@ -15,8 +15,8 @@ from random_reference import random_reference as _ref_at
 import controllers.backstepping_common as bc
 from controllers.absc import ABSC
 from controllers.regressors import Jv_from_J
-from sim.nominal_plant import simulate_nominal
-from sim.references import Figure8
+from sim.plants.nominal import simulate_nominal
+from sim.references.vehicle import Figure8
 from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
 from uam_pin.types import Truth, VehicleState

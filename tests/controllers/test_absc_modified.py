@@ -19,8 +19,8 @@ from random_reference import random_reference as _ref_at
 
 from controllers.absc_modified import ABSCModified
 from controllers.regressors import Jv_from_J
-from sim.nominal_plant import simulate_nominal
-from sim.references import Figure8
+from sim.plants.nominal import simulate_nominal
+from sim.references.vehicle import Figure8
 from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
 from uam_pin.types import Truth, VehicleState

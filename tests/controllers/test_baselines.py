@@ -11,8 +11,8 @@ from controllers.akbsc import AKBSC
 from controllers.backstepping_common import backstepping_constants
 from controllers.dobsc import DOBSC
 from controllers.udbsc import UDBSC
-from sim.nominal_plant import simulate_nominal
-from sim.references import Figure8, Hover
+from sim.plants.nominal import simulate_nominal
+from sim.references.vehicle import Figure8, Hover
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
 from uam_pin.types import Truth, VehicleState

@@ -133,8 +133,8 @@ def test_akbsc_cancels_the_known_disturbance_inside_its_box_only():
 @pytest.mark.parametrize("controller", CH5)
 def test_ch5_designs_fly_figure8_moving_arm_with_so101(controller, tmp_path):
     """Smoke: 3 s of figure8-moving-arm with the so101 arm, FULL_SIMULATOR_GAINS applied."""
-    from sim.results import load_run
-    from sim.run import execute, resolve_config
+    from sim.app.run import execute, resolve_config
+    from sim.io.run_folder import load_run
 
     cfg = resolve_config(
         "figure8-moving-arm", {"controller": controller, "arm": "so101", "duration": 3.0}, None
@@ -175,8 +175,8 @@ def test_akbsc_truth_lowpass_breaks_the_so101_cancellation_loop():
     """Hover with the moving so101 arm, 1.5 s: without the low-pass the one-sample-old
     cancellation of the arm's reaction chatters (measured 5.9 N m of roll/pitch torque
     asked for, the rotors have 2.8 N m); with it the command stays at 0.23 N m."""
-    from sim.build import build
-    from sim.run import resolve_config
+    from sim.app.run import resolve_config
+    from sim.scenarios.build import build
 
     peaks = {}
     for T in (0.0, 0.02):

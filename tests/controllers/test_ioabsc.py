@@ -18,8 +18,8 @@ from scipy.integrate import cumulative_simpson
 from controllers import make_controller
 from controllers.ioabsc import DEFAULT_GAINS, IOABSC, force_to_thrust_attitude
 from controllers.regressors import Jv_from_J
-from sim.nominal_plant import simulate_nominal, simulate_translational
-from sim.references import Figure8, Hover
+from sim.plants.nominal import simulate_nominal, simulate_translational
+from sim.references.vehicle import Figure8, Hover
 from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, W_of_eta, euler_zyx_from_R
 from uam_pin.model import GRAVITY

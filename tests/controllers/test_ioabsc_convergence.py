@@ -26,8 +26,8 @@ import numpy as np
 
 from controllers.ioabsc import IOABSC
 from controllers.regressors import Jv_from_J
-from sim.nominal_plant import simulate_nominal, simulate_translational
-from sim.references import Figure8, Hover
+from sim.plants.nominal import simulate_nominal, simulate_translational
+from sim.references.vehicle import Figure8, Hover
 from uam_pin.frames import euler_zyx_from_R
 
 M_TRUE = 1.8

@@ -19,8 +19,8 @@ import pytest
 from test_ioabsc_convergence import A_TRUE, D_F, D_TAU, J_TRUE, M_TRUE, P0
 
 from controllers.ioabsc import IOABSC
-from sim.nominal_plant import simulate_nominal
-from sim.references import Figure8
+from sim.plants.nominal import simulate_nominal
+from sim.references.vehicle import Figure8
 from uam_pin.errors import ConfigError
 from uam_pin.frames import euler_zyx_from_R
 from uam_pin.types import VehicleState

@@ -1,4 +1,4 @@
-"""Helpers for the replay tests: a synthetic pick-and-place run and Chromium checks.
+"""Helpers for the replay tests: a synthetic pick-and-place run, a headless Chromium, checks.
 
 The synthetic run is kinematically exact: the end effector follows a planned
 path (above table 1, down to the cube, up, across, down onto table 2, up), the
@@ -9,16 +9,20 @@ cube rides exactly with the gripper.
 
 from __future__ import annotations
 
+import base64
 import json
 import os
 import shutil
+import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.replay import frame_id
+from sim.viz.scene import frame_id
+from uam_pin.errors import UamError
 from uam_pin.frames import T_FLIP
 
 CHROMIUM = "/usr/bin/chromium"
@@ -52,7 +56,7 @@ def _smooth(s: np.ndarray) -> np.ndarray:
 
 
 def synthetic_pick_and_place(uam, duration: float = 12.0, rate: float = 200.0):
-    """Arrays and summary of a kinematically exact pick-and-place (SIM_API key names).
+    """Arrays and summary of a kinematically exact pick-and-place (``result.npz`` key names).
 
     Args:
         uam: a ``uam_pin.UAM`` with an end-effector frame.
@@ -182,3 +186,138 @@ function walk(node, prefix) {
 walk(viewer.scene_tree, "");
 return out;
 """
+
+
+# --------------------------------------------------------------------------- chromium
+
+
+#: Flags for a headless Chromium that talks to nothing but the page it is given.
+CHROMIUM_FLAGS = (
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-dev-shm-usage",
+    "--use-angle=swiftshader",
+    "--enable-unsafe-swiftshader",
+    "--hide-scrollbars",
+    "--mute-audio",
+)
+
+class headless_chromium:  # noqa: N801  (used as a context manager, like open())
+    """A Selenium-driven headless Chromium (Debian's ``chromium`` + ``chromium-driver``).
+
+    No browser is downloaded: the binaries are ``/usr/bin/chromium`` and
+    ``/usr/bin/chromedriver``. Console and network events are logged
+    (``goog:loggingPrefs``) so callers can read them with ``get_log``.
+
+    Usage: ``with headless_chromium(width, height) as driver: ...``.
+    """
+
+    def __init__(self, width: int = 960, height: int = 640) -> None:
+        self.width, self.height = int(width), int(height)
+        self.driver = None
+        self._profile = None
+
+    def __enter__(self):
+        try:
+            from selenium import webdriver
+            from selenium.webdriver.chrome.service import Service
+        except ImportError as exc:
+            raise UamError("screenshots need selenium: `pip install selenium`") from exc
+        for exe in (CHROMIUM, CHROMEDRIVER):
+            if not Path(exe).is_file():
+                raise UamError(
+                    f"{exe} not found: install Debian's chromium and chromium-driver "
+                    "(`apt-get install -y chromium chromium-driver`)"
+                )
+        self._profile = tempfile.TemporaryDirectory(prefix="uam-chromium-")
+        options = webdriver.ChromeOptions()
+        options.binary_location = CHROMIUM
+        for flag in CHROMIUM_FLAGS:
+            options.add_argument(flag)
+        options.add_argument(f"--user-data-dir={self._profile.name}")
+        options.add_argument(f"--window-size={self.width},{self.height}")
+        options.set_capability("goog:loggingPrefs", {"browser": "ALL", "performance": "ALL"})
+        self.driver = webdriver.Chrome(service=Service(CHROMEDRIVER), options=options)
+        self.driver.set_page_load_timeout(60)
+        self.driver.set_script_timeout(60)
+        return self.driver
+
+    def __exit__(self, *exc) -> None:
+        if self.driver is not None:
+            self.driver.quit()
+        if self._profile is not None:
+            self._profile.cleanup()
+
+
+#: JavaScript: pause the animation and show the frame at scene time ``arguments[0]`` [s].
+SEEK_JS = """
+var t = arguments[0] - (window.uamReplay && window.uamReplay.t0 || 0);
+var a = viewer.animator;
+if (!a.playing) { a.play(); }
+a.pause();
+a.seek(t);
+a.display_progress(t);
+viewer.render();
+return viewer.renderer.domElement.toDataURL("image/png");
+"""
+
+
+def wait_until_ready(driver, timeout_s: float = 60.0) -> None:
+    """Wait until a replay page (``window.uamReplay.ready``) has loaded its scene."""
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if driver.execute_script("return !!(window.uamReplay && window.uamReplay.ready)"):
+            return
+        time.sleep(0.05)
+    raise UamError(f"the replay page did not load within {timeout_s} s")
+
+
+def save_screenshot(
+    html_path: str | Path,
+    t: float,
+    png_path: str | Path,
+    width: int = 960,
+    height: int = 640,
+    driver=None,
+) -> Path:
+    """Render ``replay.html`` at scene time ``t`` [s] in headless Chromium, save a PNG.
+
+    The PNG is the 3D canvas only (no GUI panel), ``width`` x ``height`` pixels.
+    ``driver``: a Selenium driver to reuse (it is left on the replay page); None
+    starts a ``headless_chromium`` for this one picture.
+
+    Raises:
+        UamError: no Chromium/Selenium, or the page does not load.
+    """
+    html_path = Path(html_path).resolve()
+    if not html_path.is_file():
+        raise UamError(f"{html_path}: no such replay file")
+    if driver is None:
+        with headless_chromium(max(width, 500), max(height, 400)) as own:
+            return save_screenshot(html_path, t, png_path, width, height, driver=own)
+    driver.get(html_path.as_uri())
+    wait_until_ready(driver)
+    png = render_png(driver, t, width, height)
+    png_path = Path(png_path)
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    png_path.write_bytes(png)
+    return png_path
+
+
+def render_png(driver, t: float, width: int | None = None, height: int | None = None) -> bytes:
+    """PNG bytes of a loaded replay page's canvas at scene time ``t`` [s].
+
+    ``width`` x ``height`` resizes the canvas first (independent of the window).
+    """
+    if width is not None and height is not None:
+        driver.execute_script(
+            "viewer.set_3d_pane_size(arguments[0], arguments[1]);", int(width), int(height)
+        )
+    data_url = driver.execute_script(SEEK_JS, float(t))
+    return base64.b64decode(data_url.split(",", 1)[1])

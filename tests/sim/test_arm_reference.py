@@ -7,7 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from sim.arm_reference import (
+from sim.kinematics.limits import safe_fixed_pose
+from sim.references.arm import (
     THESIS_ALPHA_HOME,
     ArmSchedule,
     FixedArm,
@@ -16,7 +17,6 @@ from sim.arm_reference import (
     check_within_limits,
     generic_moving_arm,
     pick_and_place_schedule,
-    safe_fixed_pose,
     thesis_moving_arm,
 )
 from uam_pin.errors import ConfigError
@@ -120,7 +120,7 @@ def test_generic_profiles_stay_inside_limits():
         upper = lower + rng.uniform(0.1, 4.0, n)
         pose = safe_fixed_pose(lower, upper)
         assert np.all(pose > lower) and np.all(pose < upper)
-        aref = generic_moving_arm(lower, upper)
+        aref = generic_moving_arm(lower, upper, pose)
         check_within_limits(aref, lower, upper, np.linspace(0, 60, 2001))
         assert aref.n_arm == n
         # it really moves where there is room (not a profile that cannot fail)
@@ -145,7 +145,8 @@ def so101_uam():
 
 
 def test_factory_thesis_arm(thesis_uam):
-    from sim.arm_reference import arm_reference_for, is_thesis_arm
+    from sim.references.arm import is_thesis_arm
+    from sim.scenarios.arm_profiles import arm_reference_for
 
     assert is_thesis_arm(thesis_uam)
     np.testing.assert_array_equal(arm_reference_for(thesis_uam, "fixed")(3.0)[0], [0.0, 0.0])
@@ -167,8 +168,8 @@ def test_factory_thesis_arm(thesis_uam):
 
 
 def test_factory_generic_arm_inside_limits_and_clear(so101_uam):
-    from sim.arm_reference import arm_reference_for
-    from sim.home import is_clear
+    from sim.kinematics.clearance import is_clear
+    from sim.scenarios.arm_profiles import arm_reference_for
 
     u = so101_uam
     for kind in ("fixed", "moving", "home", "pick-and-place"):
@@ -185,7 +186,7 @@ def test_factory_generic_arm_inside_limits_and_clear(so101_uam):
 
 
 def test_factory_bare_vehicle():
-    from sim.arm_reference import arm_reference_for
+    from sim.scenarios.arm_profiles import arm_reference_for
     from uam_pin import UAM
 
     aref = arm_reference_for(UAM.load(arm=None), "moving")

@@ -11,16 +11,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sim.actuators import Mixer
-from sim.arm_reference import (
-    ARM_AUTHORITY_FRACTION,
-    SinusoidArm,
-    arm_reference_for,
-    authority_use,
-    hover_authority,
-    reaction_wrench,
-)
-from sim.home import clearance_margins, first_moment, hanging_pose, is_clear
+from sim.core.actuators import Mixer
+from sim.kinematics.authority import authority_use, hover_authority, reaction_wrench
+from sim.kinematics.clearance import clearance_margins, is_clear
+from sim.kinematics.home import first_moment, hanging_pose
+from sim.references.arm import SinusoidArm
+from sim.scenarios.arm_profiles import ARM_AUTHORITY_FRACTION, arm_reference_for
 from uam_pin import UAM
 from uam_pin.model import GRAVITY
 
@@ -120,8 +116,8 @@ def test_so101_moving_arm_under_ch4_hovers_unsaturated():
     """Closed loop, 3 s: the moving SO-101 under the 0.2 N / 0.2 N m disturbance of Sec. 4.4
     is held at hover with no rotor clamped, so the yaw torque asked for is delivered
     (before: rotor 1 pinned at f_max and the yaw torque given up)."""
-    from sim.build import build
-    from sim.run import resolve_config
+    from sim.app.run import resolve_config
+    from sim.scenarios.build import build
 
     cfg = resolve_config(
         "hover",

@@ -13,8 +13,8 @@ import json
 import pytest
 
 from controllers import CONTROLLERS
-from sim.bench import measure_startup, run_bench, stats
-from sim.cli import main
+from sim.cli.uam import main
+from sim.studies.bench import measure_startup, run_bench, stats
 
 
 def _check_stats(s: dict) -> None:

@@ -16,13 +16,17 @@ import numpy as np
 import pytest
 from browser_util import (
     SCENE_TREE_JS,
+    SEEK_JS,
     chromium_or_skip,
     console_errors,
+    headless_chromium,
     network_requests,
+    save_screenshot,
+    wait_until_ready,
     write_synthetic_run,
 )
 
-from sim import replay
+from sim.viz import replay
 from uam_pin import UAM
 
 REPO = Path(__file__).resolve().parents[2]
@@ -51,7 +55,7 @@ BASE = ["meshcat", "uam", "visuals", "root_joint"]
 @pytest.fixture(scope="module")
 def driver():
     chromium_or_skip()
-    with replay.headless_chromium(800, 600) as drv:
+    with headless_chromium(800, 600) as drv:
         drv.get("about:blank")
         drv.get_log("performance")  # drop the browser's own start-up traffic
         drv.get_log("browser")
@@ -72,7 +76,7 @@ def replay_page(driver, run_dir):
     """replay.html opened from file://; returns the requests and console errors of the load."""
     path, _ = run_dir
     driver.get((path / "replay.html").as_uri())
-    replay.wait_until_ready(driver)
+    wait_until_ready(driver)
     driver.execute_script("return 1")
     return network_requests(driver), console_errors(driver)
 
@@ -122,7 +126,7 @@ def test_animation_in_browser_matches_logged_states(driver, replay_page, run_dir
     _, arrays = run_dir
     t, q = arrays["t"], arrays["q"]
     for t_s in (0.0, 3.3, 7.9):
-        driver.execute_script(replay.SEEK_JS, t_s)
+        driver.execute_script(SEEK_JS, t_s)
         k = int(np.argmin(np.abs(t - t_s)))
         base = driver.execute_script(NODE_JS, BASE)
         np.testing.assert_allclose(_three_to_world(base["three"]), q[k, :3], atol=2e-3)
@@ -135,7 +139,7 @@ def test_animation_in_browser_matches_logged_states(driver, replay_page, run_dir
 def test_screenshots_differ_where_the_vehicle_is(driver, replay_page, tmp_path):
     shots, pixels = [], []
     for t_s in (1.0, 7.0):
-        shots.append(_png_array(driver.execute_script(replay.SEEK_JS, t_s)))
+        shots.append(_png_array(driver.execute_script(SEEK_JS, t_s)))
         pixels.append(driver.execute_script(NODE_JS, BASE)["px"])
     a, b = shots
     h, w, _ = a.shape
@@ -156,19 +160,19 @@ def test_save_screenshot_writes_the_canvas(driver, replay_page, run_dir, tmp_pat
     from PIL import Image
 
     path, _ = run_dir
-    out = replay.save_screenshot(path / "replay.html", 2.0, tmp_path / "s.png", 320, 240, driver)
+    out = save_screenshot(path / "replay.html", 2.0, tmp_path / "s.png", 320, 240, driver)
     img = np.asarray(Image.open(out).convert("RGB"), dtype=float)
     assert img.shape[:2] == (240, 320)
     assert img.std() > 5.0  # a rendered scene, not a blank canvas
     if os.environ.get("UAM_WRITE_DOC_IMG") == "1":  # the README's picture
-        doc = replay.save_screenshot(
+        doc = save_screenshot(
             path / "replay.html", 6.0, REPO / "docs" / "img" / "replay.png", 640, 400, driver
         )
         assert doc.stat().st_size < 300_000
 
 
 def test_live_replay_page_loads_on_loopback(driver, run_dir):
-    from sim.live import serve_run
+    from sim.viz.live import serve_run
 
     path, _ = run_dir
     driver.get("about:blank")

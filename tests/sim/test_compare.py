@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import controllers
-from sim.cli import main
-from sim.compare import TABLE_METRICS, error_sum, run_comparison
+from sim.cli.uam import main
+from sim.studies.compare import TABLE_METRICS, error_sum, run_comparison
 from uam_pin.errors import ConfigError
 
 

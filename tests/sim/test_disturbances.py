@@ -7,12 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.disturbances import (
-    Disturbance,
-    disturbance_for,
-    mass_factor_eq_4_30,
-    triangular_d_f,
-)
+from sim.core.disturbances import Disturbance, disturbance_for, mass_factor_eq_4_30, triangular_d_f
 from uam_pin.errors import ConfigError
 
 M_TOTAL, M_VEHICLE = 1.8, 1.6  # thesis vehicle 1.6 kg + two 0.1 kg links

@@ -11,9 +11,9 @@ from __future__ import annotations
 import numpy as np
 
 from controllers import make_controller
-from sim.actuators import Mixer
-from sim.references import Figure8
-from sim.simulator import Simulator
+from sim.core.actuators import Mixer
+from sim.core.simulator import Simulator
+from sim.references.vehicle import Figure8
 from uam_pin import UAM
 from uam_pin.frames import from_thesis
 

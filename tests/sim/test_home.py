@@ -8,15 +8,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.arm_reference import THESIS_ALPHA_HOME
-from sim.home import (
-    airframe_keepout,
-    arm_points_flu,
-    clearance_margins,
-    first_moment,
-    home_configuration,
-    is_clear,
-)
+from sim.kinematics.clearance import airframe_keepout, arm_points_flu, clearance_margins, is_clear
+from sim.kinematics.home import first_moment, home_configuration
+from sim.references.arm import THESIS_ALPHA_HOME
 from uam_pin import UAM
 from uam_pin.errors import ConfigError
 
@@ -122,7 +116,7 @@ def test_bare_vehicle_raises():
 
 
 def test_compare_with_thesis(thesis):
-    from sim.home import compare_with_thesis
+    from sim.kinematics.home import compare_with_thesis
 
     c = compare_with_thesis(thesis)
     assert c["given"]["clear"] and c["constrained"]["clear"] and not c["unconstrained"]["clear"]

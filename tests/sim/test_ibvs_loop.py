@@ -14,24 +14,12 @@ import numpy as np
 import pytest
 
 from controllers.ibvs import DEFAULT_GAINS, IbvsGainWarning, outer_closed_loop
-from sim.ibvs_loop import (
-    THESIS_BOUNDS,
-    PitchProfile,
-    check_physics_rate,
-    ibvs_metrics,
-    make_scenario,
-    plot_ibvs,
-    simulate_ibvs,
-    true_parameters,
-)
-from sim.vision import (
-    LineTarget,
-    VisionError,
-    initial_placement_thesis,
-    parallel_lines,
-    piecewise_linear_lines,
-)
-from uam_pin.errors import ConfigError
+from sim.io.metrics import ibvs_metrics
+from sim.io.plots import plot_ibvs
+from sim.scenarios.ibvs import THESIS_BOUNDS, initial_placement_thesis, make_scenario
+from sim.vision.closed_loop import PitchProfile, check_physics_rate, simulate_ibvs, true_parameters
+from sim.vision.targets import LineTarget, parallel_lines, piecewise_linear_lines
+from uam_pin.errors import ConfigError, VisionError
 
 FAST = dict(physics_rate_hz=1000.0)
 

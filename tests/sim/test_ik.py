@@ -8,9 +8,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.ik import IKError, base_q, body_target_to_world, ee_pose_world, solve_ik
+from sim.kinematics.ik import IKOptions, base_q, body_target_to_world, ee_pose_world, solve_ik
 from uam_pin import UAM
-from uam_pin.errors import UamError
+from uam_pin.errors import IKError, UamError
 
 
 def _fk(uam, q, alpha):
@@ -40,7 +40,7 @@ def test_thesis_arm_analytic_solution(thesis):
     """A planar 2-link arm: the elbow angle satisfies the law of cosines."""
     q0 = thesis.neutral_q()
     p_frd = np.array([0.3, 0.0, 0.05 + 0.2])
-    res = solve_ik(thesis, body_target_to_world(p_frd), q_base=q0, tol=1e-10)
+    res = solve_ik(thesis, body_target_to_world(p_frd), q_base=q0, options=IKOptions(tol=1e-10))
     d2 = 0.3**2 + 0.2**2
     cos_a2 = (d2 - 0.2**2 - 0.3**2) / (2 * 0.2 * 0.3)
     assert math.cos(res.alpha[1]) == pytest.approx(cos_a2, abs=1e-8)
@@ -53,7 +53,8 @@ def test_thesis_arm_unreachable(thesis):
     assert isinstance(exc.value, UamError)
     with pytest.raises(IKError, match="unreachable"):
         solve_ik(thesis, body_target_to_world([0.6, 0.0, 0.05]), q_base=q0)  # beyond 0.5 m
-    best = solve_ik(thesis, body_target_to_world([0.0, 0.2, 0.3]), q_base=q0, best_effort=True)
+    best = solve_ik(thesis, body_target_to_world([0.0, 0.2, 0.3]), q_base=q0,
+                    options=IKOptions(best_effort=True))
     assert best.position_error == pytest.approx(0.2, abs=1e-4)  # the y offset cannot be removed
 
 
@@ -81,7 +82,7 @@ def test_so101_respects_narrowed_limits(so101):
     target = _fk(so101, q0, a_true).translation
     lo, hi = so101.arm_lower.copy(), so101.arm_upper.copy()
     lo[3], hi[3] = -0.05, 0.05  # wrist_flex nearly locked
-    res = solve_ik(so101, target, q_base=q0, lower=lo, upper=hi)
+    res = solve_ik(so101, target, q_base=q0, options=IKOptions(lower=lo, upper=hi))
     assert -0.05 <= res.alpha[3] <= 0.05
     np.testing.assert_allclose(_fk(so101, q0, res.alpha).translation, target, atol=1e-6)
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.base import Controller
-from sim.nominal_plant import project_to_so3, simulate_nominal, simulate_translational
+from sim.plants.nominal import project_to_so3, simulate_nominal, simulate_translational
 from uam_pin.errors import InputError
 from uam_pin.frames import R_from_euler_zyx
 from uam_pin.model import GRAVITY
@@ -154,8 +154,9 @@ def test_bad_inputs():
         simulate_nominal(ConstantCommand(), hover_ref, a=1.0, J=np.eye(3), d_f=np.zeros(3),
                          d_tau=np.zeros(3), p0=np.zeros(3), t_final=1.0, dt=-0.1)
 
-    class NoForce(Controller):
-        pass
+    class NoForce(Controller):  # a law with an output but no force_command
+        def output(self, t, xc, y, r, truth=None):
+            return Command(u=0.0, tau_frd=np.zeros(3))
 
     with pytest.raises(InputError, match="force_command"):
         simulate_translational(NoForce(), hover_ref, a=1.0, d_f=np.zeros(3), p0=np.zeros(3),

@@ -6,10 +6,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.actuators import Mixer, rotor_wrench_flu
-from sim.config import RunConfig
-from sim.integrator import euler_step, rk4_step
-from sim.scenarios import scenario_config
+from sim.core.actuators import Mixer, rotor_wrench_flu
+from sim.core.integrators import euler_step, rk4_step
+from sim.scenarios.config import RunConfig
+from sim.scenarios.registry import scenario_config
 from uam_pin import UAM
 from uam_pin.frames import T_FLIP, from_thesis
 
@@ -147,7 +147,7 @@ def _short(name: str, **kw) -> RunConfig:
 
 
 def test_logged_coupling_satisfies_eq_2_50_against_logged_accelerations():
-    from sim.build import build
+    from sim.scenarios.build import build
 
     cfg = _short("figure8-moving-arm", duration=1.0, disturbance="ch4")
     setup = build(cfg)
@@ -168,7 +168,7 @@ def test_logged_coupling_satisfies_eq_2_50_against_logged_accelerations():
 
 def test_payload_grasp_conserves_momentum():
     """A cube at rest joins the arm (perfectly inelastic): total momentum is unchanged."""
-    from sim.build import build
+    from sim.scenarios.build import build
 
     setup = build(_short("pick-and-place", duration=0.01))
     sim = setup.simulator
@@ -176,17 +176,17 @@ def test_payload_grasp_conserves_momentum():
     q, v = from_thesis(rng.normal(size=8) * 0.3, rng.normal(size=8))
     data = sim.model.createData()
     before = _momentum(setup.uam, data, q, v)  # the cube at rest adds nothing
-    v_after = sim._grasp(q, v)
+    v_after = sim.grasp(q, v)
     after = _momentum(setup.uam, data, q, v_after)
     assert np.abs(after - before).max() < 1e-12
     assert np.abs(v_after - v).max() > 1e-3  # the velocity did jump
-    sim._release()
+    sim.release()
 
 
 def test_time_varying_mass_is_a_plant_side_change_seen_in_the_truth():
     """eq. 4.30 as a factor on the vehicle mass: the logged true m follows it exactly."""
-    from sim.build import build
-    from sim.disturbances import mass_factor_eq_4_30
+    from sim.core.disturbances import mass_factor_eq_4_30
+    from sim.scenarios.build import build
 
     cfg = _short("hover", duration=1.5, disturbance="eq4.30")
     setup = build(cfg)
@@ -200,7 +200,7 @@ def test_time_varying_mass_is_a_plant_side_change_seen_in_the_truth():
 
 
 def test_motor_lag_is_first_order():
-    from sim.actuators import MotorLag
+    from sim.core.actuators import MotorLag
 
     lag = MotorLag(4, time_constant_s=0.05)
     f_cmd = np.full(4, 2.0)

@@ -8,15 +8,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.arm_reference import arm_reference_for
-from sim.home import arm_points_flu, is_clear
-from sim.ik import base_q
-from sim.pick_place import (
-    THESIS_ALPHA_EXTENDED,
-    extended_pose,
-    pick_place_scene,
-)
-from sim.references import P_D1_NED, P_D2_NED, PickAndPlaceReference
+from sim.kinematics.clearance import arm_points_flu, is_clear
+from sim.kinematics.ik import base_q
+from sim.references.vehicle import P_D1_NED, P_D2_NED, PickAndPlaceReference
+from sim.scenarios.arm_profiles import arm_reference_for
+from sim.scenarios.pick_place import THESIS_ALPHA_EXTENDED, extended_pose, pick_place_scene
 from uam_pin.frames import T_FLIP, R_from_euler_zyx
 
 

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sim.references import (
+from sim.references.vehicle import (
     P_D1_NED,
     P_D2_NED,
     PSI_D2,

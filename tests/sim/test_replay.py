@@ -14,10 +14,11 @@ import pytest
 import umsgpack
 from browser_util import CUBE, TABLES, synthetic_pick_and_place, write_synthetic_run
 
-from sim import replay
-from sim.live import LiveView, MeshcatServer, serve_run
+from sim.viz import replay, scene
+from sim.viz.live import LiveView, MeshcatServer, serve_run
 from uam_pin import UAM
 from uam_pin.errors import InputError, UamError
+from uam_pin.paths import URDF_DIR
 
 FPS = 30.0
 
@@ -84,7 +85,7 @@ def _strings(x):
 
 def test_html_is_self_contained(html_file, commands):
     text = html_file.read_text()
-    viewer_js = replay._viewer_js()
+    viewer_js = replay.viewer_js()
     assert viewer_js in text  # the viewer bundle is embedded, not linked
     ours = text.replace(viewer_js, "")
     for pattern in ("http://", "https://", "ws://", "wss://", "src=", "<link", "fetch("):
@@ -95,7 +96,7 @@ def test_html_is_self_contained(html_file, commands):
 
 def test_scene_contains_robot_paths_tables_and_cube(uam, commands):
     objects = {c["path"] for c in commands if c["type"] == "set_object"}
-    geom = replay.visual_model(uam)
+    geom = scene.visual_model(uam)
     for g in geom.geometryObjects:
         joint = uam.model.names[g.parentJoint]
         assert f"/meshcat/uam/visuals/{joint}/{g.name}" in objects
@@ -181,7 +182,7 @@ def test_thrust_arrow_follows_thrust_and_attitude(uam, run, commands):
     n = len(anim[".scale"]["values"]) // 3
     idx = np.array([np.argmin(np.abs(t - (t[0] + k / FPS))) for k in range(n)])
     scale = anim[".scale"]["values"].reshape(-1, 3)
-    expected = replay.THRUST_ARROW_AT_HOVER * arrays["u_real"][idx] / (uam.total_mass * 9.81)
+    expected = scene.THRUST_ARROW_AT_HOVER * arrays["u_real"][idx] / (uam.total_mass * 9.81)
     np.testing.assert_allclose(scale[:, 2], expected, rtol=1e-6)
     np.testing.assert_allclose(scale[:, :2], 1.0)
     quat = anim[".quaternion"]["values"].reshape(-1, 4)
@@ -203,7 +204,7 @@ def test_80s_run_stays_small(uam, tmp_path):
     assert sizes[30.0] < 2.2e6
     assert sizes[60.0] < 3.2e6
     # Decimation: the animation part grows with the frame rate, not with the 200 Hz log.
-    bundle = len(replay._viewer_js())
+    bundle = len(replay.viewer_js())
     assert (sizes[60.0] - bundle) > 1.6 * (sizes[30.0] - bundle)
 
 
@@ -241,7 +242,7 @@ def test_write_replay_for_run(uam, tmp_path):
 
 
 def test_missing_mesh_listed_once_and_replaced(tmp_path):
-    arm = (replay.Path(replay.__file__).parent.parent / "urdf" / "thesis_arm_2dof.urdf").read_text()
+    arm = (URDF_DIR / "thesis_arm_2dof.urdf").read_text()
     arm = arm.replace(
         '<geometry><cylinder radius="0.01" length="0.3"/></geometry>',
         '<geometry><mesh filename="meshes/does_not_exist.stl"/></geometry>',
@@ -292,7 +293,7 @@ def _area(v, f):
 def test_mesh_simplification_keeps_shape():
     v, f = _uv_sphere(100, 200)
     assert len(f) > 30000
-    v2, f2 = replay._cluster_simplify(v, f, 4000)
+    v2, f2 = scene.simplify_mesh(v, f, 4000)
     assert 500 < len(f2) <= 4000
     assert f2.max() < len(v2)
     r = np.linalg.norm(v2, axis=1)
@@ -317,10 +318,10 @@ def test_mesh_arm_is_embedded_compactly():
                 faces[c["path"]] = len(g["data"]["index"]["array"].data) // 12
     faces = {path.rsplit("/", 1)[1]: n for path, n in faces.items()}
     assert set(faces) == {"flying_arm_2__link1_0", "flying_arm_2__link2_0"}
-    assert all(0 < n <= replay.MAX_TRIANGLES_PER_MESH for n in faces.values())
+    assert all(0 < n <= scene.MAX_TRIANGLES_PER_MESH for n in faces.values())
     assert faces["flying_arm_2__link2_0"] == 3384  # under budget: as is
     html = replay.scene_html(cmds, info=info)
-    assert len(html) < len(replay._viewer_js()) + 0.6e6
+    assert len(html) < len(replay.viewer_js()) + 0.6e6
 
 
 # ----------------------------------------------------------------------------- live
@@ -361,7 +362,7 @@ def test_live_view_streams_the_state(uam, run, server):
     np.testing.assert_allclose(C[:3, 3], arrays["payload_world"][k, :3], atol=1e-9)
     A = np.array(transforms["/meshcat/thrust"]).reshape(4, 4).T
     length = np.linalg.norm(A[:3, 2])
-    assert length == pytest.approx(replay.THRUST_ARROW_AT_HOVER * 20.0 / (uam.total_mass * 9.81))
+    assert length == pytest.approx(scene.THRUST_ARROW_AT_HOVER * 20.0 / (uam.total_mass * 9.81))
 
 
 def test_live_view_does_not_slow_a_fast_run(uam, run, server):
@@ -412,7 +413,7 @@ def test_busy_port_falls_back_to_the_next_free_one():
 
 def test_no_free_port_is_a_clear_error():
     # Hold PORT_TRIES consecutive ports, then ask for the first of them.
-    from sim.live import PORT_TRIES
+    from sim.viz.live import PORT_TRIES
 
     for base in range(47000, 60000, 997):
         held = []
@@ -437,7 +438,7 @@ def test_no_free_port_is_a_clear_error():
 
 
 def test_cli_replay_html_and_bad_folder(uam, tmp_path, capsys):
-    from sim.cli import main
+    from sim.cli.uam import main
 
     write_synthetic_run(tmp_path / "run", uam, duration=2.0)
     out = tmp_path / "again.html"

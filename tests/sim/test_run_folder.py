@@ -4,16 +4,19 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
+import signal
 import tomllib
 
 import numpy as np
 import pytest
 
-from sim.cli import main
-from sim.config import RunConfig
-from sim.results import load_run
-from sim.run import execute
-from sim.scenarios import SCENARIOS, scenario_config
+from sim.app.run import execute
+from sim.cli.uam import main
+from sim.core.status import RunStatus
+from sim.io.run_folder import load_run
+from sim.scenarios.config import RunConfig
+from sim.scenarios.registry import SCENARIOS, scenario_config
 
 
 def _sha(path) -> str:
@@ -29,6 +32,9 @@ def test_every_scenario_runs_end_to_end_headless(name, tmp_path):
     assert summary["status"] == "completed"
     assert config["scenario"] == name
     assert arrays["t"][-1] == pytest.approx(0.3)
+    assert summary["schema_version"] == 1 and "outputs_pending" not in summary
+    # one manifest for every scenario: the hash of the URDF that flew (IBVS included)
+    assert summary["manifest"]["urdf_sha256"] == hashlib.sha256(uam.urdf.encode()).hexdigest()
     if name.startswith("ibvs"):
         assert summary["metrics"]["ibvs_status"] == "completed"
         assert (out / "plots" / "fig3_2a_features.png").is_file()
@@ -38,7 +44,6 @@ def test_every_scenario_runs_end_to_end_headless(name, tmp_path):
                 "integral_abs_position_error_m_s", "saturation_fraction", "real_time_factor"):
         assert key in summary["metrics"]
     assert (out / "plots" / "pose.png").is_file()
-    assert summary["manifest"]["urdf_sha256"] == hashlib.sha256(uam.urdf.encode()).hexdigest()
 
 
 def test_same_config_and_seed_give_bitwise_identical_results(tmp_path):
@@ -69,19 +74,43 @@ def test_divergence_is_data_with_a_valid_folder_and_nonzero_exit(tmp_path):
     assert np.all(np.isfinite(arrays["q"]))
 
 
-def test_interrupt_keeps_the_valid_prefix(tmp_path):
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_interrupt_keeps_the_valid_prefix(signum, tmp_path):
+    """A signal during the loop ends the run after the step it lands in: status
+    interrupted, the arrays up to that step, and the previous handlers back."""
     cfg = RunConfig.from_dict({**scenario_config("hover"), "duration": 2.0})
+    before = signal.getsignal(signum)
 
     def live(t, q, extras):
-        if t >= 0.5:
-            raise KeyboardInterrupt  # what Ctrl-C raises in the simulation loop
+        if t == 0.5:
+            os.kill(os.getpid(), signum)  # what Ctrl-C or `kill` sends
 
     outcome = execute(cfg, tmp_path / "run", progress=False, replay=False, plots=False,
                       live=lambda setup: live)
-    assert outcome.status == "interrupted"
+    assert outcome.status == RunStatus.INTERRUPTED and outcome.signum == signum
+    assert signal.getsignal(signum) is before
     _, arrays, summary, _ = load_run(tmp_path / "run")
     assert summary["status"] == "interrupted"
+    assert signal.Signals(signum).name in summary["reason"]
     assert arrays["t"][-1] == pytest.approx(0.5)
+
+
+def test_a_stop_after_the_flight_leaves_the_outputs_pending(tmp_path):
+    """A signal that arrives once the simulation is over skips the plots and the replay;
+    summary.json stays valid and lists them in ``outputs_pending``."""
+    cfg = RunConfig.from_dict({**scenario_config("hover"), "duration": 0.2})
+
+    def live(t, q, extras):
+        if t == pytest.approx(0.2):  # the last sample: the flight completes, then outputs
+            os.kill(os.getpid(), signal.SIGTERM)
+
+    outcome = execute(cfg, tmp_path / "run", progress=False, live=lambda setup: live)
+    assert outcome.status == RunStatus.COMPLETED and outcome.signum == signal.SIGTERM
+    _, arrays, summary, _ = load_run(tmp_path / "run")
+    assert summary["status"] == "completed" and len(arrays["t"]) == 41
+    assert summary["outputs_pending"] == ["plots", "replay"] and summary["extras"] == {}
+    assert not (tmp_path / "run" / "plots").exists()
+    assert not (tmp_path / "run" / "replay.html").exists()
 
 
 @pytest.mark.parametrize(
@@ -89,6 +118,7 @@ def test_interrupt_keeps_the_valid_prefix(tmp_path):
     [
         (["run", "nosuch"], "scenario"),
         (["run", "hover", "--controller", "nosuch"], "controller"),
+        (["run", "hover", "--controller", "ibvs"], "image-feature controller"),
         (["run", "hover", "--arm", "nosuch"], "arm"),
         (["run", "hover", "--dt", "0"], "dt"),
         (["run", "hover", "--duration", "-1"], "duration"),
@@ -149,7 +179,7 @@ def test_other_arm_swaps_into_a_scenario(tmp_path):
     "scenario", ["hover", "figure8-fixed-arm", "figure8-moving-arm", "pick-and-place"]
 )
 def test_every_controller_flies_every_scenario_briefly(controller, scenario, tmp_path):
-    from sim.run import resolve_config
+    from sim.app.run import resolve_config
 
     cfg = resolve_config(scenario, {"controller": controller, "duration": 0.3}, None)
     outcome = execute(cfg, tmp_path / "r", plots=False, replay=False, progress=False)
@@ -162,7 +192,7 @@ def test_so101_joints_stay_damped_through_the_pick_and_place_approach(tmp_path):
     """Auto-tuned joint gains for another arm (sim.arm_tuning): the first version capped
     every joint's damping by the lightest joint, the arm oscillated and the UAM flipped
     at 14.5 s. 16 s covers that."""
-    from sim.run import resolve_config
+    from sim.app.run import resolve_config
 
     cfg = resolve_config("pick-and-place", {"arm": "so101", "duration": 16.0}, None)
     outcome = execute(cfg, tmp_path / "r", plots=False, replay=False, progress=False)

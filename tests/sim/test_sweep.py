@@ -14,17 +14,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.config import RunConfig
-from sim.scenarios import scenario_config
-from sim.sweep import (
-    WALL_CLOCK_METRICS,
-    SweepSpecError,
-    expand_cases,
-    load_spec,
-    parse_spec,
-    run_sweep,
-)
-from sim.sweep_report import read_table
+from sim.scenarios.config import RunConfig
+from sim.scenarios.registry import scenario_config
+from sim.studies.sweep import WALL_CLOCK_METRICS, expand_cases, load_spec, parse_spec, run_sweep
+from sim.studies.sweep_report import read_table
+from uam_pin.errors import SweepSpecError
 
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "sweep_example.toml"
 SHORT = {"duration": 0.05, "output_rate": 100.0}
@@ -260,7 +254,7 @@ def test_failing_cases_become_rows(tmp_path):
 
 
 def test_cli_dry_run_and_bad_spec(tmp_path, capsys):
-    from sim.cli import main
+    from sim.cli.uam import main
 
     assert main(["sweep", str(EXAMPLE), "--dry-run"]) == 0
     out = capsys.readouterr().out
@@ -274,7 +268,7 @@ def test_cli_dry_run_and_bad_spec(tmp_path, capsys):
 
 
 def test_cli_runs_and_resumes(tmp_path, capsys):
-    from sim.cli import main
+    from sim.cli.uam import main
 
     spec = tmp_path / "tiny.toml"
     spec.write_text(

@@ -7,26 +7,20 @@ import math
 import numpy as np
 import pytest
 
-from sim.vision import (
+from sim.scenarios.ibvs import initial_placement_thesis
+from sim.vision.camera import Camera, camera_footprint
+from sim.vision.features import (
     EPSILON_LATERAL,
-    TABLE_3_1_NOISE,
-    Camera,
-    IbvsSensors,
-    LineTarget,
-    NoiseSpec,
-    VisionError,
-    camera_footprint,
     desired_mu,
     image_lines,
-    initial_placement_thesis,
     moment_features,
-    parallel_lines,
-    piecewise_linear_lines,
     true_features,
     virtual_lines,
     virtual_lines_exact,
 )
-from uam_pin.errors import UamError
+from sim.vision.sensors import TABLE_3_1_NOISE, IbvsSensors, NoiseSpec
+from sim.vision.targets import LineTarget, parallel_lines, piecewise_linear_lines
+from uam_pin.errors import UamError, VisionError
 from uam_pin.frames import R_from_euler_zyx
 
 LAM = 415.0

@@ -57,8 +57,8 @@ def full_cases() -> list[dict]:
 
 
 def run_full(case: dict) -> dict[str, np.ndarray]:
-    from sim.build import build
-    from sim.run import resolve_config
+    from sim.app.run import resolve_config
+    from sim.scenarios.build import build
 
     overrides = {k: v for k, v in case.items() if k not in ("scenario", "every")}
     cfg = resolve_config(case["scenario"], overrides, None)
@@ -95,8 +95,8 @@ D_TAU = np.array([0.03, -0.02, 0.01])
 
 def run_nominal(case: dict) -> dict[str, np.ndarray]:
     from controllers import make_controller
-    from sim.nominal_plant import simulate_nominal, simulate_translational
-    from sim.references import Figure8, Hover
+    from sim.plants.nominal import simulate_nominal, simulate_translational
+    from sim.references.vehicle import Figure8, Hover
 
     ctl = make_controller(case["controller"], M_NOM, J_NOM)
     ref = Figure8() if case["reference"] == "figure8" else Hover(p_ned=(0.0, 0.0, -1.0))
@@ -126,7 +126,8 @@ def ibvs_cases() -> list[dict]:
 
 
 def run_ibvs(case: dict) -> dict[str, np.ndarray]:
-    from sim.ibvs_loop import make_scenario, simulate_ibvs
+    from sim.scenarios.ibvs import make_scenario
+    from sim.vision.closed_loop import simulate_ibvs
 
     kw = {k: case[k] for k in ("noise", "focal_error") if k in case}
     sc = make_scenario(case["scenario"], duration=case["duration"], **kw)

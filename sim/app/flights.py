@@ -1,0 +1,190 @@
+"""The two kinds of flight a run can be, behind one small interface for the pipeline.
+
+A flight is made from a validated ``RunConfig`` (every bad input raises here,
+before any output) and then flown once, which gives a :class:`Flight`: the arrays
+of ``result.npz``, the status, the metrics, the scenario's own summary.json
+entries and how to plot it. ``sim.app.run.execute`` writes every flight into the
+same run folder.
+
+- :class:`StateFeedbackFlight`: the UAM of the config in the closed loop of
+  ``sim.core.simulator`` (every scenario of Chs. 4-5);
+- :class:`IbvsFlight`: the bare IBVS vehicle of Table 3.2 in the image-based loop
+  of ``sim.vision.closed_loop`` (the scenarios of Ch. 3).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from sim.core.interrupt import STOP
+from sim.core.status import RunStatus
+from sim.io.metrics import ibvs_metrics, tracking_metrics
+from sim.io.plots import make_plots, plot_ibvs
+from sim.scenarios.build import build
+from sim.scenarios.config import RunConfig
+from sim.scenarios.ibvs import THESIS_BOUNDS, is_ibvs, lines_near_flight, scenario_for
+from sim.vision.closed_loop import ibvs_model, simulate_ibvs
+from uam_pin import UAM
+from uam_pin.frames import T_FLIP
+
+__all__ = ["Flight", "StateFeedbackFlight", "IbvsFlight", "flight_for"]
+
+
+@dataclass
+class Flight:
+    """What one flown scenario gives the run folder.
+
+    Attributes:
+        uam: the plant (its URDF is hashed into the manifest, the replay draws it).
+        arrays: the time series of ``result.npz``.
+        status, reason: how the run ended, and why (empty when completed).
+        wall_time_s: wall-clock time of the simulation [s].
+        metrics: the ``metrics`` of summary.json.
+        summary: further summary.json entries of this kind of flight (``scene``,
+            ``events``, ``t_end_s``, ...).
+        plot: writes the run's plots into a folder and returns their paths.
+    """
+
+    uam: UAM
+    arrays: dict[str, np.ndarray]
+    status: RunStatus
+    reason: str
+    wall_time_s: float
+    metrics: dict
+    summary: dict = field(default_factory=dict)
+    plot: Callable[[Path], list[Path]] | None = None
+
+
+class StateFeedbackFlight:
+    """A UAM under a state-feedback controller (``sim.scenarios.build``, ``Simulator``)."""
+
+    def __init__(self, cfg: RunConfig):
+        self.cfg = cfg
+        self.setup = build(cfg)  # all validation happens here, before any output
+
+    def fly(self, progress: bool = True, live=None) -> Flight:
+        """Simulate ``cfg['duration']`` seconds.
+
+        Args:
+            progress: a progress bar on stderr for a run longer than ~2 s.
+            live: optional factory ``live(setup) -> callable(t, q, extras)`` for a live
+                view (``sim.viz.live.LiveView``), called at the recording rate.
+        """
+        cfg, setup = self.cfg, self.setup
+        bar = _Progress(cfg["duration"], progress)
+        view = live(setup) if live is not None else None
+        if view is not None and hasattr(view, "url"):
+            print(f"live view: {view.url}", flush=True)
+        try:
+            result = setup.simulator.run(
+                setup.q0, setup.v0, cfg["duration"], progress=bar, live=view
+            )
+        finally:
+            bar.close()
+            if view is not None and hasattr(view, "close"):
+                view.close()
+        arrays = result.arrays
+        return Flight(
+            uam=setup.uam,
+            arrays=arrays,
+            status=result.status,
+            reason=result.reason,
+            wall_time_s=result.wall_time_s,
+            metrics=tracking_metrics(arrays, cfg["settle_time"], result.wall_time_s),
+            summary={"t_end_s": result.t_end, "events": result.events, "scene": setup.scene},
+            plot=lambda out: make_plots(arrays, out, setup.uam.name),
+        )
+
+
+class IbvsFlight:
+    """The IBVS vehicle over its line target (Ch. 3): features at 21.7 Hz, no state feedback."""
+
+    def __init__(self, cfg: RunConfig):
+        self.cfg = cfg
+        self.scenario = scenario_for(cfg)  # ConfigError before any output
+        self.uam = UAM.load(vehicle="ibvs", arm=None)
+
+    def fly(self, progress: bool = True, live=None) -> Flight:
+        """Simulate the scenario (no progress bar and no live view for this loop yet)."""
+        cfg = self.cfg
+        started = time.perf_counter()
+        result = simulate_ibvs(self.scenario, cfg["seed"], model_data=ibvs_model(self.uam))
+        wall = time.perf_counter() - started
+        arrays = _ibvs_arrays(result)
+        t = arrays["t"]
+        t_end = float(t[-1]) if len(t) else 0.0
+        status, reason = result["status"], ""
+        if status == RunStatus.TARGET_LOST:
+            reason = f"a line left the image at t = {result['t_lost']:.3f} s"
+        elif status == RunStatus.INTERRUPTED:
+            reason = f"{STOP.describe()} at t = {t_end:.3f} s"
+        elif status != RunStatus.COMPLETED:
+            reason = f"{status} at t = {t_end:.3f} s"
+        metrics = ibvs_metrics(result, t_settle=cfg["settle_time"])
+        metrics.update(
+            simulated_time_s=t_end,
+            real_time_factor=float(t_end / wall) if len(t) and wall > 0 else None,
+            physics_rate_hz=float(result["physics_rate_hz"]),
+        )
+        lines = result.get("target_lines_ned")
+        summary = {
+            "t_end_s": t_end,
+            "events": [],
+            "controller": "ibvs",
+            "thesis_bounds": THESIS_BOUNDS,
+            "parameters": {k: float(result[k]) for k in ("b_h", "b_l", "X3_star",
+                                                          "focal_nominal_px")},  # fmt: skip
+            "scene": {"ground_lines_world": lines_near_flight(lines, arrays["p_ned"])},
+        }
+        return Flight(self.uam, arrays, status, reason, wall, metrics, summary,
+                      plot=lambda out: plot_ibvs(result, out))  # fmt: skip
+
+
+def flight_for(cfg: RunConfig) -> StateFeedbackFlight | IbvsFlight:
+    """The flight of a run config, validated (raises before any output)."""
+    return IbvsFlight(cfg) if is_ibvs(cfg) else StateFeedbackFlight(cfg)
+
+
+def _ibvs_arrays(result: dict) -> dict[str, np.ndarray]:
+    """The time series of an IBVS result, plus the names every run folder has."""
+    arrays = {k: np.asarray(v) for k, v in result.items()
+              if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == len(result["t"])}
+    arrays["p_world"] = arrays["p_ned"] @ T_FLIP
+    return arrays
+
+
+class _Progress:
+    """A tqdm bar that appears only once a run has taken more than ~2 s of wall time."""
+
+    def __init__(self, duration: float, enabled: bool):
+        self.bar = None
+        self.enabled = enabled
+        self.duration = duration
+        self.started = time.perf_counter()
+
+    def __call__(self, fraction: float) -> None:
+        if not self.enabled:
+            return
+        if self.bar is None:
+            if time.perf_counter() - self.started < 2.0:
+                return
+            from tqdm import tqdm
+
+            self.bar = tqdm(
+                total=round(self.duration, 3),
+                unit="sim s",
+                file=sys.stderr,
+                bar_format="{l_bar}{bar}| {n:.1f}/{total:.1f} sim s [{elapsed}<{remaining}]",
+            )
+        self.bar.update(round(fraction * self.duration, 3) - self.bar.n)  # honours mininterval
+
+    def close(self) -> None:
+        if self.bar is not None:
+            self.bar.update(self.bar.total - self.bar.n)
+            self.bar.close()

@@ -1,0 +1,1 @@
+"""The loop and what it steps: integrators, actuators, disturbances, payload, recorder, status."""

@@ -1,0 +1,1 @@
+"""Results on disk: the run folder (one atomic write), metrics and plots."""

@@ -1,0 +1,1 @@
+"""Arm geometry: IK, joint-limit poses, clearance, home and hanging poses, authority, gains."""

@@ -1,0 +1,1 @@
+"""Named scenarios and how one becomes a ready-to-fly setup: registry, config, build."""

@@ -1,0 +1,1 @@
+"""Many runs: controller comparison, sweeps and their report, the closed-loop benchmark."""
