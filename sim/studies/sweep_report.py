@@ -172,14 +172,31 @@ def _stats(values: list[float]) -> str:
 
 
 def _report(spec, records: list[dict], result, plots: list[Path]) -> str:
+    """report.md: the sweep, a table per controller, what makes each fail, the failures."""
+    by_ctrl: dict = defaultdict(list)
+    for r in records:
+        by_ctrl[r["controller"]].append(r)
+    lines = _overview(spec, records, result) + _controller_table(by_ctrl)
+    lines += ["", "## Conditions that make each controller fail", ""]
+    for ctrl, rs in by_ctrl.items():
+        lines += _failure_conditions(ctrl, rs, spec.axis_keys())
+    lines += _failing_cases(records)
+    if plots:
+        lines += ["## Plots", ""] + [f"![{p.stem}](plots/{p.name})" for p in plots] + [""]
+    lines += ["Table: `cases.csv` (one row a case); each case's run folder: `cases/<case>/`.", ""]
+    return "\n".join(lines)
+
+
+def _overview(spec, records: list[dict], result) -> list[str]:
+    """The title and the facts of the sweep: spec, cases, time, axes, success bounds."""
     axis_keys = spec.axis_keys()
-    lines = [f"# Sweep `{spec.name}`", ""]
-    n = len(records)
-    lines += [
+    return [
+        f"# Sweep `{spec.name}`",
+        "",
         f"- spec: `{spec.source}`; scenario `{spec.scenario}`; controllers "
         + ", ".join(f"`{c}`" for c in spec.controllers),
-        f"- {n} cases ({result.ran} run now, {result.skipped} already recorded); seed "
-        f"{spec.seed}, {spec.samples} random sample(s) per grid point",
+        f"- {len(records)} cases ({result.ran} run now, {result.skipped} already recorded); "
+        f"seed {spec.seed}, {spec.samples} random sample(s) per grid point",
         f"- wall time {result.wall_time_s:.1f} s"
         + (
             f", {result.throughput_cases_per_min:.1f} cases/min "
@@ -191,15 +208,18 @@ def _report(spec, records: list[dict], result, plots: list[Path]) -> str:
         "- success: status `completed`"
         + "".join(f" and `{k}` <= {v:g}" for k, v in spec.success.items()),
         "",
+    ]
+
+
+def _controller_table(by_ctrl: dict) -> list[str]:
+    """One row a controller: cases, successes, statuses and the final-error statistics."""
+    lines = [
         "## Per controller",
         "",
         "| controller | cases | success | completed | diverged | error | failed | "
         "final error [m] median / p90 / max |",
         "|---|---|---|---|---|---|---|---|",
     ]
-    by_ctrl: dict = defaultdict(list)
-    for r in records:
-        by_ctrl[r["controller"]].append(r)
     for ctrl, rs in by_ctrl.items():
         st = Counter(r["status"] for r in rs)
         finals = [
@@ -214,86 +234,100 @@ def _report(spec, records: list[dict], result, plots: list[Path]) -> str:
             f"{st[RunStatus.COMPLETED]} | {st[RunStatus.DIVERGED]} | {st[CaseStatus.ERROR]} | "
             f"{st[CaseStatus.FAILED] + st[CaseStatus.LOST]} | {_stats(finals)} |"
         )
-    lines += ["", "## Conditions that make each controller fail", ""]
-    for ctrl, rs in by_ctrl.items():
-        fails = [r for r in rs if not r["success"]]
-        lines.append(f"### `{ctrl}`: {len(fails)} of {len(rs)} cases fail")
-        lines.append("")
-        if not fails:
-            lines += ["No failure on any axis value.", ""]
-            continue
-        overall = len(fails) / len(rs)
-        lines.append(
-            f"Overall failure rate {100 * overall:.0f} %. Failures / cases per axis "
-            "value, the axes whose values separate failure from success best first "
-            "(spread = highest minus lowest failure rate):"
-        )
-        lines.append("")
-        ranked = []
-        for key in axis_keys:
-            groups = axis_groups(rs, key)
-            if not groups:
-                continue
-            rates = [
-                (label, sum(not m["success"] for m in members), len(members))
-                for label, members, _ in groups
-            ]
-            spread = max(f / n for _, f, n in rates) - min(f / n for _, f, n in rates)
-            ranked.append((spread, key, rates, groups))
-        ranked.sort(key=lambda item: -item[0])
-        for spread, key, rates, _groups in ranked:
-            name = f"|{key}|" if any(_is_vector(r["params"].get(key)) for r in rs) else key
-            cells = ", ".join(f"{label}: {f}/{n}" for label, f, n in rates)
-            lines.append(f"- `{name}` (spread {100 * spread:.0f} %): {cells}")
-        worst = [
-            (f / n, key, label, f, n, members)
-            for _, key, rates, groups in ranked
-            for (label, f, n), (_, members, _) in zip(rates, groups, strict=True)
-            if f and n > 1 and f / n > overall + 1e-12
-        ]
-        worst.sort(key=lambda w: (-w[0], -w[3]))
-        if worst:
-            lines += ["", "Conditions with a failure rate above the overall rate:", ""]
-            lines += [
-                f"- `{key}` = {label}: {f}/{n} fail ({_fail_kinds(members)})"
-                for _, key, label, f, n, members in worst[:10]
-            ]
-        thresholds = [(k, _numeric_threshold(rs, k)) for k in axis_keys]
-        thresholds = [(k, t) for k, t in thresholds if t]
-        if thresholds:
-            lines += ["", "Numeric axes:", ""]
-            lines += [f"- `{k}`: {t}" for k, t in thresholds]
-        reasons: dict[str, list[str]] = defaultdict(list)
-        for r in fails:
-            if r["reason"]:
-                text = _short_reason(r)
-                reasons[_TIME_RE.sub("t = ... s", text)].append(text)
-        if reasons:
-            lines += ["", "Reasons (most common first; one example each):", ""]
-            for _, texts in sorted(reasons.items(), key=lambda kv: -len(kv[1]))[:8]:
-                lines.append(f"- {len(texts)}x {texts[0]}")
-        lines.append("")
-    bad = [r for r in records if not r["success"]]
-    if bad:
+    return lines
+
+
+def _failure_conditions(ctrl: str, rs: list[dict], axis_keys: list[str]) -> list[str]:
+    """For one controller: the failure rate per axis value (the most telling axes first),
+    the conditions worse than its overall rate, numeric thresholds and the reasons."""
+    fails = [r for r in rs if not r["success"]]
+    lines = [f"### `{ctrl}`: {len(fails)} of {len(rs)} cases fail", ""]
+    if not fails:
+        return lines + ["No failure on any axis value.", ""]
+    overall = len(fails) / len(rs)
+    lines += [
+        f"Overall failure rate {100 * overall:.0f} %. Failures / cases per axis "
+        "value, the axes whose values separate failure from success best first "
+        "(spread = highest minus lowest failure rate):",
+        "",
+    ]
+    ranked = _ranked_axes(rs, axis_keys)
+    for spread, key, rates, _groups in ranked:
+        name = f"|{key}|" if any(_is_vector(r["params"].get(key)) for r in rs) else key
+        cells = ", ".join(f"{label}: {f}/{n}" for label, f, n in rates)
+        lines.append(f"- `{name}` (spread {100 * spread:.0f} %): {cells}")
+    worst = [
+        (f / n, key, label, f, n, members)
+        for _, key, rates, groups in ranked
+        for (label, f, n), (_, members, _) in zip(rates, groups, strict=True)
+        if f and n > 1 and f / n > overall + 1e-12
+    ]
+    worst.sort(key=lambda w: (-w[0], -w[3]))
+    if worst:
+        lines += ["", "Conditions with a failure rate above the overall rate:", ""]
         lines += [
-            "## Failing cases",
-            "",
-            "| case | controller | status | reason | parameters |",
-            "|---|---|---|---|---|",
+            f"- `{key}` = {label}: {f}/{n} fail ({_fail_kinds(members)})"
+            for _, key, label, f, n, members in worst[:10]
         ]
-        for r in bad[:40]:
-            params = ", ".join(f"{k}={_fmt_param(v)}" for k, v in r["params"].items())
-            lines.append(
-                f"| `{r['case_id']}` | {r['controller']} | {r['status']} | "
-                f"{_short_reason(r).replace('|', '/')} | {params} |"
-            )
-        if len(bad) > 40:
-            lines.append(f"| ... | {len(bad) - 40} more in cases.csv | | | |")
-        lines.append("")
-    if plots:
-        lines += ["## Plots", ""] + [f"![{p.stem}](plots/{p.name})" for p in plots] + [""]
-    lines += ["Table: `cases.csv` (one row a case); each case's run folder: `cases/<case>/`.", ""]
-    return "\n".join(lines)
+    thresholds = [(k, t) for k in axis_keys if (t := _numeric_threshold(rs, k))]
+    if thresholds:
+        lines += ["", "Numeric axes:", ""]
+        lines += [f"- `{k}`: {t}" for k, t in thresholds]
+    return lines + _reasons(fails) + [""]
+
+
+def _ranked_axes(rs: list[dict], axis_keys: list[str]) -> list[tuple]:
+    """(spread, key, [(label, failures, cases)], groups) per axis, largest spread first."""
+    ranked = []
+    for key in axis_keys:
+        groups = axis_groups(rs, key)
+        if not groups:
+            continue
+        rates = [
+            (label, sum(not m["success"] for m in members), len(members))
+            for label, members, _ in groups
+        ]
+        spread = max(f / n for _, f, n in rates) - min(f / n for _, f, n in rates)
+        ranked.append((spread, key, rates, groups))
+    ranked.sort(key=lambda item: -item[0])
+    return ranked
+
+
+def _reasons(fails: list[dict]) -> list[str]:
+    """The failure reasons, most common first (times blanked out to group them)."""
+    reasons: dict[str, list[str]] = defaultdict(list)
+    for r in fails:
+        if r["reason"]:
+            text = _short_reason(r)
+            reasons[_TIME_RE.sub("t = ... s", text)].append(text)
+    if not reasons:
+        return []
+    lines = ["", "Reasons (most common first; one example each):", ""]
+    for _, texts in sorted(reasons.items(), key=lambda kv: -len(kv[1]))[:8]:
+        lines.append(f"- {len(texts)}x {texts[0]}")
+    return lines
+
+
+def _failing_cases(records: list[dict]) -> list[str]:
+    """A table of the first 40 cases that did not succeed."""
+    bad = [r for r in records if not r["success"]]
+    if not bad:
+        return []
+    lines = [
+        "## Failing cases",
+        "",
+        "| case | controller | status | reason | parameters |",
+        "|---|---|---|---|---|",
+    ]
+    for r in bad[:40]:
+        params = ", ".join(f"{k}={_fmt_param(v)}" for k, v in r["params"].items())
+        lines.append(
+            f"| `{r['case_id']}` | {r['controller']} | {r['status']} | "
+            f"{_short_reason(r).replace('|', '/')} | {params} |"
+        )
+    if len(bad) > 40:
+        lines.append(f"| ... | {len(bad) - 40} more in cases.csv | | | |")
+    return lines + [""]
 
 
 def _fmt_param(v) -> str:
