@@ -60,7 +60,7 @@ from sim.core.status import RunStatus
 from uam_pin.checks import vector
 from uam_pin.errors import InputError
 from uam_pin.model import GRAVITY
-from uam_pin.rotations import R_from_euler_zyx
+from uam_pin.rotations import R_from_euler_zyx, skew
 from uam_pin.types import Truth, VehicleState
 
 __all__ = ["simulate_nominal", "simulate_translational", "project_to_so3"]
@@ -229,9 +229,7 @@ def simulate_nominal(
         tau = np.asarray(cmd.tau_frd, dtype=float)
         F = cmd.u * (R @ _E3)
         v_dot = GRAVITY * _E3 - float(a_fn(t)) * F + tr.d_f
-        S = np.array(
-            [[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]]
-        )
+        S = skew(omega)
         R_dot = R @ S
         omega_dot = J_inv @ (-S @ (J @ omega) + tau + tr.d_tau)
         return (v, v_dot, R_dot, omega_dot, xc_dot), (y, r, tr, cmd, F)

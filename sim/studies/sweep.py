@@ -519,19 +519,7 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
 
     started = time.perf_counter()
     cpu_started = time.process_time()
-    record = {
-        "index": case.index,
-        "case_id": case.case_id,
-        "controller": case.controller,
-        "sample": case.sample,
-        "seed": case.seed,
-        "params": case.params,
-        "status": CaseStatus.FAILED,
-        "reason": "",
-        "metrics": {},
-        "host": socket.gethostname(),
-        "pid": os.getpid(),
-    }
+    record = _record(case, CaseStatus.FAILED, "", socket.gethostname(), os.getpid())
     tmp = None
     try:
 
@@ -707,7 +695,8 @@ def run_sweep(
     return result
 
 
-def _lost(case: Case, exc: BaseException) -> dict:
+def _record(case: Case, status, reason: str, host: str, pid: int) -> dict:
+    """A case record with the case's identity and no metrics yet (see :func:`run_case`)."""
     return {
         "index": case.index,
         "case_id": case.case_id,
@@ -715,14 +704,18 @@ def _lost(case: Case, exc: BaseException) -> dict:
         "sample": case.sample,
         "seed": case.seed,
         "params": case.params,
-        "status": CaseStatus.LOST,
-        "reason": f"worker lost: {type(exc).__name__}: {exc}",
+        "status": status,
+        "reason": reason,
         "metrics": {},
-        "wall_time_s": float("nan"),
-        "cpu_time_s": float("nan"),
-        "host": "",
-        "pid": 0,
+        "host": host,
+        "pid": pid,
     }
+
+
+def _lost(case: Case, exc: BaseException) -> dict:
+    record = _record(case, CaseStatus.LOST, f"worker lost: {type(exc).__name__}: {exc}", "", 0)
+    record.update(wall_time_s=float("nan"), cpu_time_s=float("nan"))
+    return record
 
 
 def _run_pool(todo: list[Case], cases_dir: str, keep_runs: bool, workers: int, done) -> None:
