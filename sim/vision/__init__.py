@@ -1,1 +1,1 @@
-"""The downward camera of Ch. 3: line targets, image features, sensors, the IBVS loop."""
+"""IBVS sensing and its loop (thesis chapter 3): camera, line targets, features, sensors."""
