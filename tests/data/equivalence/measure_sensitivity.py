@@ -24,8 +24,8 @@ def rel(a, b):
     return m
 
 def full_perturbed(case, comp):
-    from sim.build import build
-    from sim.run import resolve_config
+    from sim.app.run import resolve_config
+    from sim.scenarios.build import build
     overrides = {k: v for k, v in case.items() if k not in ("scenario", "every")}
     cfg = resolve_config(case["scenario"], overrides, None)
     setup = build(cfg)
@@ -38,8 +38,8 @@ def full_perturbed(case, comp):
 
 def nominal_perturbed(case, comp):
     from controllers import make_controller
-    from sim.nominal_plant import simulate_nominal, simulate_translational
-    from sim.references import Figure8, Hover
+    from sim.plants.nominal import simulate_nominal, simulate_translational
+    from sim.references.vehicle import Figure8, Hover
     ctl = make_controller(case["controller"], mr.M_NOM, mr.J_NOM)
     ref = Figure8() if case["reference"] == "figure8" else Hover(p_ned=(0.0, 0.0, -1.0))
     p0 = np.array([-0.3, 0.2, -0.8])
