@@ -69,7 +69,7 @@ Kernels (issue 12, one implementation): the per-vehicle law is :func:`_law` (com
 on row views); :func:`evaluate`, :func:`project` and :func:`lyapunov` are its batch
 kernels over K vehicles (``BATCH_LAW``), and the ``ABSC`` object is their K = 1 view.
 Parameter row (``ABSC.params``, (51,) float64): the head of
-``controllers/adaptive_backstepping.py`` (columns 0:46, ``AB_*``), then
+``controllers/adaptive_backstepping.py`` (columns 0:46, ``P_*``), then
 ``46 gamma4``, ``47 w_n^2`` [1/s^2], ``48 2 zeta w_n`` [1/s], ``49 max_value``,
 ``50 max_rate`` (the differentiator's ``lowpass_accel`` arguments; inf = no limit).
 """
@@ -82,21 +82,21 @@ import numpy as np
 
 from controllers import backstepping_common as bc
 from controllers.adaptive_backstepping import (
-    AB_A_HAT_MAX,
-    AB_A_HAT_MIN,
-    AB_D_F_MAX,
-    AB_K1,
-    AB_K2,
-    AB_K3,
-    AB_K4,
-    AB_K_BAR,
-    AB_K_DF,
-    AB_K_PSI1,
-    AB_LAMBDA,
-    AB_PROJECTION,
-    AB_SIZE,
-    AB_U_MAX,
-    AB_U_MIN,
+    P_A_HAT_MAX,
+    P_A_HAT_MIN,
+    P_D_F_MAX,
+    P_HEAD_SIZE,
+    P_K1,
+    P_K2,
+    P_K3,
+    P_K4,
+    P_K_BAR,
+    P_K_DF,
+    P_K_PSI1,
+    P_LAMBDA,
+    P_PROJECTION,
+    P_U_MAX,
+    P_U_MIN,
     XC_D_F,
     XC_D_TAU,
     XC_J_V,
@@ -150,7 +150,7 @@ DEFAULT_GAINS: dict[str, object] = {
 }
 
 #: Parameter columns after the shared head (module docstring).
-P_GAMMA4, P_FILTER, P_SIZE = AB_SIZE, AB_SIZE + 1, AB_SIZE + 5
+P_GAMMA4, P_FILTER, P_SIZE = P_HEAD_SIZE, P_HEAD_SIZE + 1, P_HEAD_SIZE + 5
 #: The differentiator's state: filtered omega_d (3), filtered omega_d_dot (3).
 XC_FILTER = XC_VARIANT
 
@@ -163,8 +163,8 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
         (z1, z2, z3, sigma1, sigma2, s, z_psi, m, omega_d, omega_d_dot (filtered), d_au,
         d_f_hat_dot, z4, a_hat, u), 3-vectors as tuples.
     """
-    k1, k2, k3, k_df = p[AB_K1], p[AB_K2], p[AB_K3], p[AB_K_DF]
-    proj = p[AB_PROJECTION] != 0.0
+    k1, k2, k3, k_df = p[P_K1], p[P_K2], p[P_K3], p[P_K_DF]
+    proj = p[P_PROJECTION] != 0.0
     a_hat, u = a_hat_u(xc, p)
     au = a_hat * u
     R = rotation_of(y)
@@ -173,17 +173,17 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
                                                    k_df)
     RTs = mat_t_vec(R, s)
     a_dot, d_au, act_a, act_u = mass_and_thrust_rates(
-        p[AB_LAMBDA], sigma2, (R[2], R[5], R[8]), RTs[2], a_hat, u, p[AB_A_HAT_MIN],
-        p[AB_A_HAT_MAX], p[AB_U_MIN], p[AB_U_MAX], proj,
+        p[P_LAMBDA], sigma2, (R[2], R[5], R[8]), RTs[2], a_hat, u, p[P_A_HAT_MIN],
+        p[P_A_HAT_MAX], p[P_U_MIN], p[P_U_MAX], proj,
     )  # eqs. 5.21 (5.62) and 5.15 (5.64)
     d_f_dot, act_df = project_box3(
-        vec3(xc, XC_D_F), (k_df * sigma2[0], k_df * sigma2[1], k_df * sigma2[2]), p[AB_D_F_MAX],
+        vec3(xc, XC_D_F), (k_df * sigma2[0], k_df * sigma2[1], k_df * sigma2[2]), p[P_D_F_MAX],
         proj,
     )  # eq. 5.21
     wd1, wd2 = omega_d_position(R, au, s)  # eqs. 5.18, 5.19
     m = yaw_row(y[STATE_ETA], y[STATE_ETA + 1])
     z_psi = wrap(y[STATE_ETA + 2] - ref[REF_PSI])
-    omega_d = (wd1, wd2, omega_d_yaw(m, -p[AB_K_PSI1] * z_psi + ref[REF_PSI_DOT], wd2))  # 5.38
+    omega_d = (wd1, wd2, omega_d_yaw(m, -p[P_K_PSI1] * z_psi + ref[REF_PSI_DOT], wd2))  # 5.38
     omega_d_dot = vec3(xc, XC_FILTER + 3)  # filtered numerical derivative (Remark 3)
     z4 = sub3(omega, omega_d)
     Y = regressor_entries(omega, omega_d_dot)
@@ -191,7 +191,7 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     cz = cross_term_z3(R, au, z3)
     gamma4 = p[P_GAMMA4]
     for i in range(3):  # eq. 5.41
-        cmd[1 + i] = (-(z_psi * m[i] + cz[i]) / gamma4 - p[AB_K4 + i] * z4[i] + YJ[i]
+        cmd[1 + i] = (-(z_psi * m[i] + cz[i]) / gamma4 - p[P_K4 + i] * z4[i] + YJ[i]
                       - xc[XC_D_TAU + i])
     cmd[0] = u
     xcd[0] = d_au
@@ -218,13 +218,13 @@ def _omega_d_dot_model(y, ref, p, tm, delta):
     R = rotation_of(y)
     omega = vec3(y, STATE_OMEGA)
     au = a_hat * u
-    s_bar = nominal_rates(z1, z2, z3, R, omega, au, d_au, d_f_dot, ref, p[AB_K1], p[AB_K2],
-                          p[AB_K3], p[AB_K_DF])
-    k_bar = p[AB_K_BAR]
+    s_bar = nominal_rates(z1, z2, z3, R, omega, au, d_au, d_f_dot, ref, p[P_K1], p[P_K2],
+                          p[P_K3], p[P_K_DF])
+    k_bar = p[P_K_BAR]
     s_dot = (s_bar[0] + k_bar * delta[0], s_bar[1] + k_bar * delta[1],
              s_bar[2] + k_bar * delta[2])
     return omega_d_dot_absc(R, omega, y[STATE_ETA], y[STATE_ETA + 1], au, d_au, s, s_dot, omega_d,
-                            ref[REF_PSI_DOT], ref[REF_PSI_DDOT], p[AB_K_PSI1])
+                            ref[REF_PSI_DOT], ref[REF_PSI_DDOT], p[P_K_PSI1])
 
 
 @njit(cache=True)
@@ -250,10 +250,10 @@ def _lyapunov_terms(t, xc, y, ref, tr, p, cmd, xcd):
     zz1, zz2, zz3 = dot3(z1, z1), dot3(z2, z2), dot3(z3, z3)
     V = (0.5 * (zz1 + zz2 + zz3 + z_psi * z_psi) + E_f + gam * 0.5 * dot3(z4, mat_vec(J, z4))
          + gam * E_tau + gam * E_J)
-    k4 = vec3(p, AB_K4)
-    diss = (p[AB_K1] * zz1 + p[AB_K2] * zz2 + p[AB_K3] * zz3
+    k4 = vec3(p, P_K4)
+    diss = (p[P_K1] * zz1 + p[P_K2] * zz2 + p[P_K3] * zz3
             + gam * (k4[0] * z4[0] * z4[0] + k4[1] * z4[1] * z4[1] + k4[2] * z4[2] * z4[2])
-            + p[AB_K_PSI1] * z_psi * z_psi)
+            + p[P_K_PSI1] * z_psi * z_psi)
     R = rotation_of(y)
     au_t = -a_tilde * u
     delta = (au_t * R[2] + d_f_tilde[0], au_t * R[5] + d_f_tilde[1], au_t * R[8] + d_f_tilde[2])

@@ -110,7 +110,7 @@ Kernels (issue 12, one implementation): the per-vehicle law is :func:`_law` (com
 on row views); :func:`evaluate`, :func:`project` and :func:`lyapunov` (V_4c) are its
 batch kernels over K vehicles (``BATCH_LAW``), and the ``ABSCModified`` object is their
 K = 1 view. Parameter row (``ABSCModified.params``, (50,) float64): the head of
-``controllers/adaptive_backstepping.py`` (columns 0:46, ``AB_*``), then ``46 k_omega``,
+``controllers/adaptive_backstepping.py`` (columns 0:46, ``P_*``), then ``46 k_omega``,
 ``47 k_psi2``, ``48 z_psi_max`` [rad] (``inf`` = off: the gain 0), ``49 omega_d_max``
 [rad/s].
 """
@@ -124,21 +124,21 @@ import numpy as np
 
 from controllers import backstepping_common as bc
 from controllers.adaptive_backstepping import (
-    AB_A_HAT_MAX,
-    AB_A_HAT_MIN,
-    AB_D_F_MAX,
-    AB_K1,
-    AB_K2,
-    AB_K3,
-    AB_K4,
-    AB_K_BAR,
-    AB_K_DF,
-    AB_K_PSI1,
-    AB_LAMBDA,
-    AB_PROJECTION,
-    AB_SIZE,
-    AB_U_MAX,
-    AB_U_MIN,
+    P_A_HAT_MAX,
+    P_A_HAT_MIN,
+    P_D_F_MAX,
+    P_HEAD_SIZE,
+    P_K1,
+    P_K2,
+    P_K3,
+    P_K4,
+    P_K_BAR,
+    P_K_DF,
+    P_K_PSI1,
+    P_LAMBDA,
+    P_PROJECTION,
+    P_U_MAX,
+    P_U_MIN,
     XC_D_F,
     XC_D_TAU,
     XC_J_V,
@@ -192,7 +192,7 @@ DEFAULT_GAINS: dict[str, object] = {
 
 #: Parameter columns after the shared head (module docstring).
 P_K_OMEGA, P_K_PSI2, P_Z_PSI_MAX, P_OMEGA_D_MAX, P_SIZE = (
-    AB_SIZE, AB_SIZE + 1, AB_SIZE + 2, AB_SIZE + 3, AB_SIZE + 4)
+    P_HEAD_SIZE, P_HEAD_SIZE + 1, P_HEAD_SIZE + 2, P_HEAD_SIZE + 3, P_HEAD_SIZE + 4)
 #: The integrated angular-velocity command omega_d (3).
 XC_OMEGA_D = XC_VARIANT
 
@@ -205,9 +205,9 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
         (z1, z2, z3, sigma1, sigma2, s, z_omega, z_psi, z_psi1, z_psi2, m, omega_d,
         omega_d_dot, z4, a_hat, u), 3-vectors as tuples.
     """
-    k1, k2, k3, k_df, k_bar = p[AB_K1], p[AB_K2], p[AB_K3], p[AB_K_DF], p[AB_K_BAR]
-    k_psi1 = p[AB_K_PSI1]
-    proj = p[AB_PROJECTION] != 0.0
+    k1, k2, k3, k_df, k_bar = p[P_K1], p[P_K2], p[P_K3], p[P_K_DF], p[P_K_BAR]
+    k_psi1 = p[P_K_PSI1]
+    proj = p[P_PROJECTION] != 0.0
     a_hat, u = a_hat_u(xc, p)
     au = a_hat * u
     R = rotation_of(y)
@@ -217,13 +217,13 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     RTs = mat_t_vec(R, s)
     z_omega = (-au * omega[1] + RTs[0], -au * -omega[0] + RTs[1], 0.0)  # eq. 5.56
     a_dot, d_au, act_a, act_u = mass_and_thrust_rates(
-        p[AB_LAMBDA], sigma2, (R[2], R[5], R[8]), RTs[2], a_hat, u, p[AB_A_HAT_MIN],
-        p[AB_A_HAT_MAX], p[AB_U_MIN], p[AB_U_MAX], proj,
+        p[P_LAMBDA], sigma2, (R[2], R[5], R[8]), RTs[2], a_hat, u, p[P_A_HAT_MIN],
+        p[P_A_HAT_MAX], p[P_U_MIN], p[P_U_MAX], proj,
     )  # eq. 5.62 and the thrust 5.64 (= 5.15 with the projected a_hat_dot)
     Rz = mat_vec(R, z_omega)
     d_f_dot, act_df = project_box3(
         d_f_hat, (k_df * (sigma2[0] + k_bar * Rz[0]), k_df * (sigma2[1] + k_bar * Rz[1]),
-                  k_df * (sigma2[2] + k_bar * Rz[2])), p[AB_D_F_MAX], proj,
+                  k_df * (sigma2[2] + k_bar * Rz[2])), p[P_D_F_MAX], proj,
     )  # eq. 5.63 (on d_f_hat)
     s_bar = nominal_rates(z1, z2, z3, R, omega, au, d_au, d_f_dot, ref, k1, k2, k3, k_df)
     phi, theta = y[STATE_ETA], y[STATE_ETA + 1]
@@ -240,7 +240,7 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     Y = regressor_entries(omega, omega_d_dot)
     YJ = regressor_times(Y, xc[XC_J_V:XC_J_V + 6])
     for i in range(3):  # eq. 5.83
-        cmd[1 + i] = -p[AB_K4 + i] * z4[i] + YJ[i] - xc[XC_D_TAU + i]
+        cmd[1 + i] = -p[P_K4 + i] * z4[i] + YJ[i] - xc[XC_D_TAU + i]
     cmd[0] = u
     xcd[0] = d_au
     xcd[1] = a_dot
@@ -269,9 +269,9 @@ def _lyapunov_terms(t, xc, y, ref, tr, p, cmd, xcd):
     V_3b = 0.5 * (zz1 + zz2 + zz3) + E_f
     V_4b = V_3b + 0.5 * (zzw + z_psi2 * z_psi2) + saturation_energy(z_psi, p[P_Z_PSI_MAX])
     V_4c = 0.5 * dot3(z4, mat_vec(tr[TRUTH_J:TRUTH_J + 9], z4)) + E_J + E_tau
-    diss_4b = (p[AB_K1] * zz1 + p[AB_K2] * zz2 + p[AB_K3] * zz3 + p[P_K_OMEGA] * zzw
-               + p[AB_K_PSI1] * z_psi1 * z_psi1 + p[P_K_PSI2] * z_psi2 * z_psi2)
-    k4 = vec3(p, AB_K4)
+    diss_4b = (p[P_K1] * zz1 + p[P_K2] * zz2 + p[P_K3] * zz3 + p[P_K_OMEGA] * zzw
+               + p[P_K_PSI1] * z_psi1 * z_psi1 + p[P_K_PSI2] * z_psi2 * z_psi2)
+    k4 = vec3(p, P_K4)
     diss_4c = k4[0] * z4[0] * z4[0] + k4[1] * z4[1] * z4[1] + k4[2] * z4[2] * z4[2]
     return V_4b, V_4c, diss_4b, diss_4c, tm
 
@@ -302,7 +302,7 @@ def project(t, XC, P, active):
         if active[k]:
             xc, p = XC[k], P[k]
             project_estimates(xc, p)
-            if p[AB_PROJECTION] != 0.0:
+            if p[P_PROJECTION] != 0.0:
                 b = p[P_OMEGA_D_MAX]
                 for i in range(3):
                     xc[XC_OMEGA_D + i] = min(max(xc[XC_OMEGA_D + i], -b), b)

@@ -11,7 +11,7 @@ part (:func:`inertia_and_torque_rates`), and keep them in the same state layout:
 an integrated omega_d), i.e. in the variant states and in the torque.
 
 Parameter row (``AdaptiveBackstepping.params``), float64, head shared by both
-designs (``AB_*``; each design appends its columns from ``AB_SIZE`` = 46 on)::
+designs (``P_*``; each design appends its columns from ``P_HEAD_SIZE`` = 46 on)::
 
     0 k1, 1 k2, 2 k3, 3 k_df, 4 lambda, 5 k_dtau, 6 k_psi1, 7:10 k4 (diag),
     10:16 Gamma (diag), 16 k_bar (derived from k1, k2, k3, k_df; Sec. 5.4),
@@ -53,11 +53,11 @@ __all__ = ["AdaptiveBackstepping", "a_hat_u", "inertia_and_torque_rates", "proje
 XC_W, XC_A_HAT, XC_D_F, XC_J_V, XC_D_TAU, XC_VARIANT = 0, 1, 2, 5, 11, 14
 
 #: Parameter-row head (module docstring).
-AB_K1, AB_K2, AB_K3, AB_K_DF, AB_LAMBDA, AB_K_DTAU, AB_K_PSI1, AB_K4, AB_GAMMA = (
+P_K1, P_K2, P_K3, P_K_DF, P_LAMBDA, P_K_DTAU, P_K_PSI1, P_K4, P_GAMMA = (
     0, 1, 2, 3, 4, 5, 6, 7, 10)
-AB_K_BAR, AB_PROJECTION, AB_A_HAT_MIN, AB_A_HAT_MAX, AB_U_MIN, AB_U_MAX = 16, 17, 18, 19, 20, 21
-AB_D_F_MAX, AB_D_TAU_MAX, AB_J_V_LO, AB_J_V_HI, AB_M_NOMINAL, AB_J_NOMINAL = 22, 23, 24, 30, 36, 37
-AB_SIZE = 46
+P_K_BAR, P_PROJECTION, P_A_HAT_MIN, P_A_HAT_MAX, P_U_MIN, P_U_MAX = 16, 17, 18, 19, 20, 21
+P_D_F_MAX, P_D_TAU_MAX, P_J_V_LO, P_J_V_HI, P_M_NOMINAL, P_J_NOMINAL = 22, 23, 24, 30, 36, 37
+P_HEAD_SIZE = 46
 
 
 @njit(cache=True)
@@ -72,9 +72,9 @@ def a_hat_u(xc, p):
     values (an RK4 stage may overshoot a bound).
     """
     a_hat, w = xc[XC_A_HAT], xc[XC_W]
-    if p[AB_PROJECTION] != 0.0:
-        a_hat = min(max(a_hat, p[AB_A_HAT_MIN]), p[AB_A_HAT_MAX])
-        w = min(max(w, a_hat * p[AB_U_MIN]), a_hat * p[AB_U_MAX])
+    if p[P_PROJECTION] != 0.0:
+        a_hat = min(max(a_hat, p[P_A_HAT_MIN]), p[P_A_HAT_MAX])
+        w = min(max(w, a_hat * p[P_U_MIN]), a_hat * p[P_U_MAX])
     return a_hat, w / a_hat
 
 
@@ -95,17 +95,17 @@ def inertia_and_torque_rates(xc, p, Y, z4, xcd):
     [J_v_lo, J_v_hi] and ``d_tau_hat_dot = k_dtau z4`` (eqs. 5.33, 5.84b sign corrected)
     kept in ``|d_tau_hat_i| <= d_tau_max``. Y: the 18-entry regressor, z4: 3-sequence.
     """
-    proj = p[AB_PROJECTION] != 0.0
+    proj = p[P_PROJECTION] != 0.0
     YTz4 = regressor_t_times(Y, z4)
     acted = False
     for i in range(6):
-        rate, a = project_rate(xc[XC_J_V + i], -p[AB_GAMMA + i] * YTz4[i], p[AB_J_V_LO + i],
-                               p[AB_J_V_HI + i], proj)
+        rate, a = project_rate(xc[XC_J_V + i], -p[P_GAMMA + i] * YTz4[i], p[P_J_V_LO + i],
+                               p[P_J_V_HI + i], proj)
         xcd[XC_J_V + i] = rate
         acted = acted or a
-    bound = p[AB_D_TAU_MAX]
+    bound = p[P_D_TAU_MAX]
     for i in range(3):
-        rate, a = project_rate(xc[XC_D_TAU + i], p[AB_K_DTAU] * z4[i], -bound, bound, proj)
+        rate, a = project_rate(xc[XC_D_TAU + i], p[P_K_DTAU] * z4[i], -bound, bound, proj)
         xcd[XC_D_TAU + i] = rate
         acted = acted or a
     return acted
@@ -123,15 +123,15 @@ def write_flags(xcd, act_a, act_u, act_d):
 @njit(cache=True)
 def project_estimates(xc, p):
     """Clip the shared estimates into their bounds after a step (RK4 overshoot), in place."""
-    if p[AB_PROJECTION] == 0.0:
+    if p[P_PROJECTION] == 0.0:
         return
-    xc[XC_A_HAT] = min(max(xc[XC_A_HAT], p[AB_A_HAT_MIN]), p[AB_A_HAT_MAX])
-    xc[XC_W] = min(max(xc[XC_W], xc[XC_A_HAT] * p[AB_U_MIN]), xc[XC_A_HAT] * p[AB_U_MAX])
+    xc[XC_A_HAT] = min(max(xc[XC_A_HAT], p[P_A_HAT_MIN]), p[P_A_HAT_MAX])
+    xc[XC_W] = min(max(xc[XC_W], xc[XC_A_HAT] * p[P_U_MIN]), xc[XC_A_HAT] * p[P_U_MAX])
     for i in range(3):
-        xc[XC_D_F + i] = min(max(xc[XC_D_F + i], -p[AB_D_F_MAX]), p[AB_D_F_MAX])
-        xc[XC_D_TAU + i] = min(max(xc[XC_D_TAU + i], -p[AB_D_TAU_MAX]), p[AB_D_TAU_MAX])
+        xc[XC_D_F + i] = min(max(xc[XC_D_F + i], -p[P_D_F_MAX]), p[P_D_F_MAX])
+        xc[XC_D_TAU + i] = min(max(xc[XC_D_TAU + i], -p[P_D_TAU_MAX]), p[P_D_TAU_MAX])
     for i in range(6):
-        xc[XC_J_V + i] = min(max(xc[XC_J_V + i], p[AB_J_V_LO + i]), p[AB_J_V_HI + i])
+        xc[XC_J_V + i] = min(max(xc[XC_J_V + i], p[P_J_V_LO + i]), p[P_J_V_HI + i])
 
 
 @njit(cache=True)
@@ -147,12 +147,12 @@ def estimation_energy(xc, tr, p, a_hat):
     d_f_tilde = sub3(vec3(tr, TRUTH_D_F), vec3(xc, XC_D_F))
     d_tau_tilde = sub3(vec3(tr, TRUTH_D_TAU), vec3(xc, XC_D_TAU))
     E_J = inertia_estimate_energy(tr[TRUTH_J:TRUTH_J + 9], xc[XC_J_V:XC_J_V + 6],
-                                  p[AB_GAMMA:AB_GAMMA + 6])
-    E_f = (a_tilde * a_tilde / (2.0 * p[AB_LAMBDA])
+                                  p[P_GAMMA:P_GAMMA + 6])
+    E_f = (a_tilde * a_tilde / (2.0 * p[P_LAMBDA])
            + (d_f_tilde[0] * d_f_tilde[0] + d_f_tilde[1] * d_f_tilde[1]
-              + d_f_tilde[2] * d_f_tilde[2]) / (2.0 * p[AB_K_DF]))
+              + d_f_tilde[2] * d_f_tilde[2]) / (2.0 * p[P_K_DF]))
     E_tau = (d_tau_tilde[0] * d_tau_tilde[0] + d_tau_tilde[1] * d_tau_tilde[1]
-             + d_tau_tilde[2] * d_tau_tilde[2]) / (2.0 * p[AB_K_DTAU])
+             + d_tau_tilde[2] * d_tau_tilde[2]) / (2.0 * p[P_K_DTAU])
     return E_f, E_J, E_tau, a_tilde, d_f_tilde
 
 
@@ -160,12 +160,11 @@ class AdaptiveBackstepping(KernelController):
     """Base of ``ABSC`` and ``ABSCModified``: their shared object view.
 
     Subclasses set ``n_variant``, ``BATCH_LAW``, ``_law_kernel`` (the module's per-vehicle
-    ``_law``) and ``_variant_params()`` (the parameter columns after ``AB_SIZE``).
+    ``_law``) and ``_variant_params()`` (the parameter columns after ``P_HEAD_SIZE``).
     """
 
     #: number of variant-specific states after d_tau_hat
     n_variant: int = 0
-    BATCH_LAW = None
     _law_kernel: Callable
 
     def _init_adaptive(
@@ -226,11 +225,8 @@ class AdaptiveBackstepping(KernelController):
         self.k_bar = bc.backstepping_constants(g["k1"], g["k2"], g["k3"], g["k_df"])[3]
 
     # ------------------------------------------------------------------ kernels
-    def batch_law(self):
-        return self.BATCH_LAW
-
     def params(self) -> np.ndarray:
-        """The parameter row: the ``AB_*`` head (module docstring), then the variant's columns."""
+        """The parameter row: the ``P_*`` head (module docstring), then the variant's columns."""
         g = self.gains
         return np.concatenate((
             [g["k1"], g["k2"], g["k3"], g["k_df"], g["lambda"], g["k_dtau"], g["k_psi1"]],

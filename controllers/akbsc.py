@@ -40,7 +40,7 @@ with u(0) = m_nominal g. Gains: k1, k2, k3, k4, k_psi1 of Table 5.1, and
 Kernels (issue 12): :func:`_law` (per vehicle, compiled; ``known_model.
 known_model_law`` on the model of :func:`_model`), batch :func:`evaluate`, :func:`project`,
 :func:`lyapunov` (``BATCH_LAW``); the ``AKBSC`` object is their K = 1 view. Parameter
-row (``AKBSC.params``, (23,) float64): the baselines' head ``KM_*`` of
+row (``AKBSC.params``, (23,) float64): the baselines' head ``P_*`` of
 ``known_model`` (columns 0:20), then ``20 d_f_max`` [m/s^2], ``21 d_tau_max``
 [N m], ``22 truth_lowpass_s`` [s] (0 = no filter).
 """
@@ -51,8 +51,8 @@ import numpy as np
 
 from controllers.base import BatchLaw
 from controllers.known_model import (
-    KM_PROJECTION,
-    KM_SIZE,
+    P_HEAD_SIZE,
+    P_PROJECTION,
     KnownModelController,
     known_model_lyapunov_of,
     known_model_project,
@@ -66,7 +66,8 @@ from uam_pin.types import CMD_SIZE, TRUTH_D_F, TRUTH_D_TAU, TRUTH_J, TRUTH_M
 __all__ = ["AKBSC", "BATCH_LAW", "evaluate", "project", "lyapunov"]
 
 #: Parameter columns after the baselines' head (module docstring).
-P_D_F_MAX, P_D_TAU_MAX, P_LOWPASS, P_SIZE = KM_SIZE, KM_SIZE + 1, KM_SIZE + 2, KM_SIZE + 3
+P_D_F_MAX, P_D_TAU_MAX, P_LOWPASS = P_HEAD_SIZE, P_HEAD_SIZE + 1, P_HEAD_SIZE + 2
+P_SIZE = P_HEAD_SIZE + 3
 #: The low-passed known disturbance (with truth_lowpass_s > 0): d_f (3), d_tau (3).
 XC_D_F_KNOWN, XC_D_TAU_KNOWN = 2, 5
 
@@ -75,7 +76,7 @@ XC_D_F_KNOWN, XC_D_TAU_KNOWN = 2, 5
 def _known_disturbance(tr, p):
     """(d_f, d_tau) of the truth row, boxed by d_f_max, d_tau_max with ``projection``."""
     d_f, d_tau = vec3(tr, TRUTH_D_F), vec3(tr, TRUTH_D_TAU)
-    if p[KM_PROJECTION] != 0.0:
+    if p[P_PROJECTION] != 0.0:
         bf, bt = p[P_D_F_MAX], p[P_D_TAU_MAX]
         d_f = (min(max(d_f[0], -bf), bf), min(max(d_f[1], -bf), bf), min(max(d_f[2], -bf), bf))
         d_tau = (min(max(d_tau[0], -bt), bt), min(max(d_tau[1], -bt), bt),

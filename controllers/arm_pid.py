@@ -39,7 +39,7 @@ ones less. They are tuned for the thesis 2-DOF arm (Table 4.2 in
 For another arm, retune, keeping kd dt / lambda_min(M) well below 1.
 
 The law is written once, as compiled kernels over K arms in lockstep
-(:data:`BATCH_LAW`, an :class:`ArmBatchLaw`); ``ArmPID`` is their single-arm view
+(:data:`BATCH_LAW`, a ``controllers.base.ArmBatchLaw``); ``ArmPID`` is their single-arm view
 (K = 1) and checks its inputs there, never in the kernels. The batch arrays, each
 float64 with a leading axis K and n = n_arm joints:
 
@@ -48,18 +48,16 @@ float64 with a leading axis K and n = n_arm joints:
 - ``AREF`` (K, 3 n) reference rows ``[alpha_d, alpha_d_dot, alpha_d_ddot]``: block b
   (``ARM_REF_*``) of joint j is column ``b n + j``;
 - ``P`` (K, 5 n) parameter rows (``params()``) ``[kp, ki, kd, I_ff, integral_limit]``,
-  block b (``ARM_P_*``) of joint j at column ``b n + j``; ``integral_limit`` is ``inf``
+  block b (``P_*``) of joint j at column ``b n + j``; ``integral_limit`` is ``inf``
   where there is none;
 - outputs ``TAU`` (K, n) joint torques [N m] and ``XAD`` (K, n) = d XA / dt [rad].
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
-from typing import NamedTuple
-
 import numpy as np
 
+from controllers.base import ACTIVE_ONE, ArmBatchLaw
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
@@ -67,7 +65,6 @@ from uam_pin.types import ArmState
 
 __all__ = [
     "ArmPID",
-    "ArmBatchLaw",
     "BATCH_LAW",
     "DEFAULT_KP",
     "DEFAULT_KI",
@@ -75,12 +72,12 @@ __all__ = [
     "ARM_REF_ALPHA_D",
     "ARM_REF_ALPHA_D_DOT",
     "ARM_REF_ALPHA_D_DDOT",
-    "ARM_P_KP",
-    "ARM_P_KI",
-    "ARM_P_KD",
-    "ARM_P_I_FF",
-    "ARM_P_INTEGRAL_LIMIT",
-    "ARM_P_BLOCKS",
+    "P_KP",
+    "P_KI",
+    "P_KD",
+    "P_I_FF",
+    "P_INTEGRAL_LIMIT",
+    "P_BLOCKS",
     "arm_reference_row",
 ]
 
@@ -91,23 +88,8 @@ DEFAULT_KD = (0.8, 0.2)  # [N m s / rad]
 
 #: Blocks of the arm reference row (3 blocks of n columns, module docstring).
 ARM_REF_ALPHA_D, ARM_REF_ALPHA_D_DOT, ARM_REF_ALPHA_D_DDOT = 0, 1, 2
-#: Blocks of the parameter row (ARM_P_BLOCKS blocks of n columns, module docstring).
-ARM_P_KP, ARM_P_KI, ARM_P_KD, ARM_P_I_FF, ARM_P_INTEGRAL_LIMIT, ARM_P_BLOCKS = 0, 1, 2, 3, 4, 5
-
-
-class ArmBatchLaw(NamedTuple):
-    """The compiled kernels of an arm joint law over K arms (module docstring for the arrays).
-
-    Attributes:
-        evaluate: ``evaluate(t, XA, ALPHA, ALPHA_DOT, AREF, P, TAU, XAD, active)`` writes
-            the joint torques ``TAU`` and the state derivatives ``XAD`` of every active
-            arm (``active`` (K,) bool; False: frozen, rows untouched).
-        project: ``project(t, XA, P, active)`` or None: the projection of the states
-            after an integration step, in place (``post_step``).
-    """
-
-    evaluate: Callable
-    project: Callable | None = None
+#: Blocks of the parameter row (P_BLOCKS blocks of n columns, module docstring).
+P_KP, P_KI, P_KD, P_I_FF, P_INTEGRAL_LIMIT, P_BLOCKS = 0, 1, 2, 3, 4, 5
 
 
 # --- the law, once ------------------------------------------------------------------------
@@ -119,12 +101,12 @@ def _law(xa, alpha, alpha_dot, aref, prm, tau, xad):
         x = xa[j]
         e = aref[ARM_REF_ALPHA_D * n + j] - alpha[j]
         e_dot = aref[ARM_REF_ALPHA_D_DOT * n + j] - alpha_dot[j]
-        limit = prm[ARM_P_INTEGRAL_LIMIT * n + j]
+        limit = prm[P_INTEGRAL_LIMIT * n + j]
         tau[j] = (
-            prm[ARM_P_KP * n + j] * e
-            + prm[ARM_P_KI * n + j] * x
-            + prm[ARM_P_KD * n + j] * e_dot
-            + prm[ARM_P_I_FF * n + j] * aref[ARM_REF_ALPHA_D_DDOT * n + j]
+            prm[P_KP * n + j] * e
+            + prm[P_KI * n + j] * x
+            + prm[P_KD * n + j] * e_dot
+            + prm[P_I_FF * n + j] * aref[ARM_REF_ALPHA_D_DDOT * n + j]
         )
         # conditional integration: frozen at the limit while the error pushes outwards
         pushes_out = (e > 0.0 and x > 0.0) or (e < 0.0 and x < 0.0)
@@ -146,14 +128,12 @@ def project(t, XA, P, active):
     for k in range(XA.shape[0]):
         if active[k]:
             for j in range(n):
-                limit = P[k, ARM_P_INTEGRAL_LIMIT * n + j]
+                limit = P[k, P_INTEGRAL_LIMIT * n + j]
                 XA[k, j] = min(max(XA[k, j], -limit), limit)
 
 
 #: The kernels of the law (the same object for every instance).
 BATCH_LAW = ArmBatchLaw(evaluate=evaluate, project=project)
-
-_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
 
 
 def _per_joint(pair: tuple[float, float], n: int) -> np.ndarray:
@@ -245,7 +225,7 @@ class ArmPID:
         return BATCH_LAW
 
     def params(self) -> np.ndarray:
-        """The parameter row (ARM_P_BLOCKS n_arm,), read-only (module docstring)."""
+        """The parameter row (P_BLOCKS n_arm,), read-only (module docstring)."""
         return self._params
 
     # --- controller interface (K = 1) ----------------------------------------------------
@@ -264,7 +244,7 @@ class ArmPID:
         AREF = arm_reference_row(ref).reshape(1, -1)
         TAU, XAD = np.empty_like(XA), np.empty_like(XA)
         BATCH_LAW.evaluate(
-            float(t), XA, ALPHA, ALPHA_DOT, AREF, self._params.reshape(1, -1), TAU, XAD, _ACTIVE_ONE
+            float(t), XA, ALPHA, ALPHA_DOT, AREF, self._params.reshape(1, -1), TAU, XAD, ACTIVE_ONE
         )
         return XAD[0], TAU[0]
 
@@ -287,7 +267,7 @@ class ArmPID:
         if XA.shape != (self.n_arm,):
             raise ConfigError(f"arm_pid: xc must have shape ({self.n_arm},), got {XA.shape}")
         XA = XA.reshape(1, -1)
-        BATCH_LAW.project(float(t), XA, self._params.reshape(1, -1), _ACTIVE_ONE)
+        BATCH_LAW.project(float(t), XA, self._params.reshape(1, -1), ACTIVE_ONE)
         return XA[0]
 
     # --- helpers ------------------------------------------------------------------

@@ -15,10 +15,19 @@ Two families, by what they measure:
   the scenarios that have a camera.
 
 Every law of the project is written once, as a compiled batch kernel over K
-vehicles (DESIGN.md § Batch-first). :class:`KernelController` is the readable
-single-vehicle view of such a law: its ``output``, ``derivative``, ``post_step``
-and ``lyapunov`` call the same kernels with K = 1. A user's own law can instead
-subclass :class:`Controller` directly and implement ``output`` (and
+vehicles (DESIGN.md § Batch-first). A law's module exposes its kernels the same way
+everywhere: a module constant ``BATCH_LAW``, a named tuple of the kernels that the
+engine calls, of one of three contracts defined here:
+
+- :class:`BatchLaw` (state feedback: ``evaluate``, ``project``, ``lyapunov``),
+- :class:`ImageFeatureBatchLaw` (image features: ``evaluate``),
+- :class:`ArmBatchLaw` (the arm's joint law: ``evaluate``, ``project``),
+
+and a parameter row per vehicle (``params()``) whose columns are the module's
+``P_*`` constants, with ``P_SIZE`` columns in all. :class:`KernelController` is the
+readable single-vehicle view of a state-feedback law: its ``output``, ``derivative``,
+``post_step`` and ``lyapunov`` call the same kernels with K = 1. A user's own law can
+instead subclass :class:`Controller` directly and implement ``output`` (and
 ``derivative``) in plain Python; the engine then runs it vehicle by vehicle.
 """
 
@@ -26,7 +35,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Callable
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -42,7 +51,15 @@ from uam_pin.types import (
     truth_row,
 )
 
-__all__ = ["Controller", "ImageFeatureController", "KernelController", "BatchLaw"]
+__all__ = [
+    "Controller",
+    "ImageFeatureController",
+    "KernelController",
+    "BatchLaw",
+    "ImageFeatureBatchLaw",
+    "ArmBatchLaw",
+    "ACTIVE_ONE",
+]
 
 
 class _DynamicalController:
@@ -128,21 +145,62 @@ class BatchLaw(NamedTuple):
     lyapunov: Callable | None = None
 
 
-_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
+class ImageFeatureBatchLaw(NamedTuple):
+    """The compiled kernels of an image-feature law over K vehicles in lockstep.
+
+    The rows are the law's own layouts (its module's measurement, reference and command
+    columns, e.g. ``IBVS_MEAS_*``), float64 with a leading batch axis K; ``P`` (K, n_p)
+    per-vehicle parameters, ``active`` (K,) bool as in :class:`BatchLaw`.
+
+    Attributes:
+        evaluate: ``evaluate(t, XC, Y, REF, P, CMD, XCD, active)`` writes the command
+            rows ``CMD`` and the state derivatives ``XCD`` of every active vehicle
+            (inactive rows untouched).
+    """
+
+    evaluate: Callable
+
+
+class ArmBatchLaw(NamedTuple):
+    """The compiled kernels of an arm joint law over K arms in lockstep.
+
+    ``XA`` (K, n) joint-law states, ``ALPHA``, ``ALPHA_DOT`` (K, n) joint angles [rad]
+    and rates [rad/s], ``AREF`` (K, 3 n) reference rows (the law module's ``ARM_REF_*``
+    blocks), ``P`` (K, n_p) parameter rows, ``active`` (K,) bool as in :class:`BatchLaw`.
+
+    Attributes:
+        evaluate: ``evaluate(t, XA, ALPHA, ALPHA_DOT, AREF, P, TAU, XAD, active)`` writes
+            the joint torques ``TAU`` (K, n) [N m] and the state derivatives ``XAD``
+            (K, n) of every active arm (inactive rows untouched).
+        project: ``project(t, XA, P, active)`` or None: the projection of the states
+            after an integration step, in place (``post_step``).
+    """
+
+    evaluate: Callable
+    project: Callable | None = None
+
+
+#: The ``active`` mask of a single-vehicle (K = 1) call of a batch kernel; read only.
+ACTIVE_ONE = np.ones(1, dtype=np.bool_)
 
 
 class KernelController(Controller):
     """A state-feedback law whose one implementation is a :class:`BatchLaw`.
 
-    Subclasses provide ``batch_law()`` (module-level compiled kernels), ``params()``
+    Subclasses set ``BATCH_LAW`` (their module's constant) and provide ``params()``
     (their per-vehicle parameter row) and ``x0()``; ``output``, ``derivative``,
     ``post_step`` and ``lyapunov`` below are the K = 1 view of those kernels, so
     the engine and this object can never disagree.
     """
 
-    @abc.abstractmethod
+    #: The law's kernels: the module constant ``BATCH_LAW`` of the law's module.
+    BATCH_LAW: ClassVar[BatchLaw | None] = None
+
     def batch_law(self) -> BatchLaw:
-        """The law's kernels (the same object for every instance of the class)."""
+        """The law's kernels (``BATCH_LAW``, the same object for every instance)."""
+        if self.BATCH_LAW is None:
+            raise TypeError(f"{type(self).__name__} sets no BATCH_LAW (its module's kernels)")
+        return self.BATCH_LAW
 
     @abc.abstractmethod
     def params(self) -> np.ndarray:
@@ -165,7 +223,7 @@ class KernelController(Controller):
         XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
         CMD = np.empty((1, CMD_SIZE))
         XCD = np.empty_like(XC)
-        self.batch_law().evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, _ACTIVE_ONE)
+        self.batch_law().evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, ACTIVE_ONE)
         return XCD[0], command_from_row(CMD[0])
 
     def output(self, t, xc, y, r, truth=None) -> Command:
@@ -179,7 +237,7 @@ class KernelController(Controller):
         if project is None:
             return xc
         XC = np.array(xc, dtype=float).reshape(1, -1)
-        project(float(t), XC, self.params().reshape(1, -1), _ACTIVE_ONE)
+        project(float(t), XC, self.params().reshape(1, -1), ACTIVE_ONE)
         return XC[0]
 
     def lyapunov(self, t, xc, y, r, truth) -> float:
@@ -188,7 +246,7 @@ class KernelController(Controller):
             return super().lyapunov(t, xc, y, r, truth)
         XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
         V = np.empty(1)
-        kernel(float(t), XC, Y, REF, TR, P, V, _ACTIVE_ONE)
+        kernel(float(t), XC, Y, REF, TR, P, V, ACTIVE_ONE)
         return float(V[0])
 
 

@@ -63,7 +63,7 @@ State ``xc = [u, proj_u_time, v_hat (3), d_f_hat (3), omega_hat (3), d_tau_hat (
 Kernels (issue 12): :func:`_law` (per vehicle, compiled: the law and the observer),
 batch :func:`evaluate`, :func:`project`, :func:`lyapunov` (``BATCH_LAW``); the ``DOBSC``
 object is their K = 1 view. Parameter row (``DOBSC.params``, (43,) float64): the
-baselines' head ``KM_*`` of ``known_model`` (columns 0:20), then ``20 w_f``,
+baselines' head ``P_*`` of ``known_model`` (columns 0:20), then ``20 w_f``,
 ``21 w_tau`` [rad/s], ``22 a_c`` [1/kg], ``23:32 J_c``, ``32:41 J_c^-1`` (row-major),
 ``41 d_f_max`` [m/s^2], ``42 d_tau_max`` [N m].
 """
@@ -77,8 +77,8 @@ from controllers.base import BatchLaw
 from controllers.bounds import project_box3
 from controllers.known_model import (
     BASELINE_GAINS,
-    KM_PROJECTION,
-    KM_SIZE,
+    P_HEAD_SIZE,
+    P_PROJECTION,
     KnownModelController,
     known_model_lyapunov_of,
     known_model_project,
@@ -95,9 +95,9 @@ __all__ = ["DOBSC", "DEFAULT_GAINS", "BATCH_LAW", "evaluate", "project", "lyapun
 DEFAULT_GAINS: dict[str, object] = {**BASELINE_GAINS, "w_f": 10.0, "w_tau": 40.0}
 
 #: Parameter columns after the baselines' head (module docstring).
-P_W_F, P_W_TAU, P_A_C = KM_SIZE, KM_SIZE + 1, KM_SIZE + 2
-P_J_C, P_J_C_INV = KM_SIZE + 3, KM_SIZE + 12
-P_D_F_MAX, P_D_TAU_MAX, P_SIZE = KM_SIZE + 21, KM_SIZE + 22, KM_SIZE + 23
+P_W_F, P_W_TAU, P_A_C = P_HEAD_SIZE, P_HEAD_SIZE + 1, P_HEAD_SIZE + 2
+P_J_C, P_J_C_INV = P_HEAD_SIZE + 3, P_HEAD_SIZE + 12
+P_D_F_MAX, P_D_TAU_MAX, P_SIZE = P_HEAD_SIZE + 21, P_HEAD_SIZE + 22, P_HEAD_SIZE + 23
 #: Observer states (module docstring).
 XC_V_HAT, XC_D_F_HAT, XC_OMEGA_HAT, XC_D_TAU_HAT = 2, 5, 8, 11
 
@@ -115,7 +115,7 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     tm = known_model_step(xc, y, ref, p, a_c, J_c, d_f_hat, d_tau_hat, cmd, xcd)
     tau = tm[13]
     w_f, w_tau = p[P_W_F], p[P_W_TAU]
-    proj = p[KM_PROJECTION] != 0.0
+    proj = p[P_PROJECTION] != 0.0
     R = rotation_of(y)
     omega = vec3(y, STATE_OMEGA)
     e_v = sub3(vec3(y, STATE_V), vec3(xc, XC_V_HAT))
@@ -158,7 +158,7 @@ def project(t, XC, P, active):
         if active[k]:
             xc, p = XC[k], P[k]
             known_model_project(xc, p)
-            if p[KM_PROJECTION] != 0.0:
+            if p[P_PROJECTION] != 0.0:
                 bf, bt = p[P_D_F_MAX], p[P_D_TAU_MAX]
                 for i in range(3):
                     xc[XC_D_F_HAT + i] = min(max(xc[XC_D_F_HAT + i], -bf), bf)

@@ -80,10 +80,10 @@ batch of K vehicles (``controllers.base.BatchLaw``). ``GeometricController`` is 
 single-vehicle view (K = 1) over these kernels; ``compute`` returns every term of
 the same ``_law``.
 
-Parameter row (``params()``, float64, ``GEO_P_*`` columns): m [kg], g [m/s^2],
+Parameter row (``params()``, float64, ``P_*`` columns): m [kg], g [m/s^2],
 J (9, row-major) [kg m^2], k_x (3), k_v (3), k_R (3), k_Omega (3), e_x_max (3) [m],
 then the flags ``derivatives == "model"`` and ``yaw == "projection"`` (1.0 / 0.0);
-``GEO_P_SIZE`` = 28 columns.
+``P_SIZE`` = 28 columns.
 """
 
 from __future__ import annotations
@@ -126,17 +126,17 @@ __all__ = [
     "GeometricTerms",
     "attitude_error",
     "GRAVITY",
-    "GEO_P_M",
-    "GEO_P_G",
-    "GEO_P_J",
-    "GEO_P_K_X",
-    "GEO_P_K_V",
-    "GEO_P_K_R",
-    "GEO_P_K_OMEGA",
-    "GEO_P_E_X_MAX",
-    "GEO_P_MODEL",
-    "GEO_P_PROJECTION",
-    "GEO_P_SIZE",
+    "P_M",
+    "P_G",
+    "P_J",
+    "P_K_X",
+    "P_K_V",
+    "P_K_R",
+    "P_K_OMEGA",
+    "P_E_X_MAX",
+    "P_MODEL",
+    "P_PROJECTION",
+    "P_SIZE",
     "evaluate",
     "BATCH_LAW",
 ]
@@ -148,9 +148,9 @@ GRAVITY = 9.81
 _EPS = 1e-9
 
 #: Columns of the parameter row (module docstring).
-GEO_P_M, GEO_P_G, GEO_P_J = 0, 1, 2
-GEO_P_K_X, GEO_P_K_V, GEO_P_K_R, GEO_P_K_OMEGA, GEO_P_E_X_MAX = 11, 14, 17, 20, 23
-GEO_P_MODEL, GEO_P_PROJECTION, GEO_P_SIZE = 26, 27, 28
+P_M, P_G, P_J = 0, 1, 2
+P_K_X, P_K_V, P_K_R, P_K_OMEGA, P_E_X_MAX = 11, 14, 17, 20, 23
+P_MODEL, P_PROJECTION, P_SIZE = 26, 27, 28
 
 
 # --- the pieces of the law (scalars and 3-tuples only: nothing is allocated) ---------------
@@ -238,7 +238,7 @@ def _law(y, ref, prm, cmd):
 
     Args:
         y: (STATE_SIZE,) measured state row; ref: (REF_SIZE,) reference row;
-        prm: (GEO_P_SIZE,) parameter row; cmd: (CMD_SIZE,) command row (written).
+        prm: (P_SIZE,) parameter row; cmd: (CMD_SIZE,) command row (written).
 
     Returns:
         The fields of ``GeometricTerms`` in order, as scalars and 3-tuples; R_d and
@@ -250,13 +250,13 @@ def _law(y, ref, prm, cmd):
     p_d, v_d, a_d = vec3(ref, REF_P), vec3(ref, REF_V), vec3(ref, REF_A)
     j_d, s_d = vec3(ref, REF_J), vec3(ref, REF_S)
     psi_d, psi_d_dot, psi_d_ddot = ref[REF_PSI], ref[REF_PSI_DOT], ref[REF_PSI_DDOT]
-    m, g = prm[GEO_P_M], prm[GEO_P_G]
-    J = prm[GEO_P_J : GEO_P_J + 9]  # row-major
-    k_x, k_v = vec3(prm, GEO_P_K_X), vec3(prm, GEO_P_K_V)
-    k_R, k_W = vec3(prm, GEO_P_K_R), vec3(prm, GEO_P_K_OMEGA)
-    e_max = vec3(prm, GEO_P_E_X_MAX)
-    model_derivatives = prm[GEO_P_MODEL] != 0.0
-    projection = prm[GEO_P_PROJECTION] != 0.0
+    m, g = prm[P_M], prm[P_G]
+    J = prm[P_J : P_J + 9]  # row-major
+    k_x, k_v = vec3(prm, P_K_X), vec3(prm, P_K_V)
+    k_R, k_W = vec3(prm, P_K_R), vec3(prm, P_K_OMEGA)
+    e_max = vec3(prm, P_E_X_MAX)
+    model_derivatives = prm[P_MODEL] != 0.0
+    projection = prm[P_PROJECTION] != 0.0
 
     e_x = sub3(p, p_d)
     e_v = sub3(v, v_d)
@@ -452,28 +452,27 @@ class GeometricController(KernelController):
             raise ConfigError(f"geometric: gravity must be finite and > 0, got {gravity!r}")
         self.g = float(gravity)
         self.gains = resolve_gains(default_gains(self.m, self.J), gains, "geometric")
-        row = np.empty(GEO_P_SIZE)
-        row[GEO_P_M], row[GEO_P_G] = self.m, self.g
-        row[GEO_P_J : GEO_P_J + 9] = self.J.reshape(9)
+        row = np.empty(P_SIZE)
+        row[P_M], row[P_G] = self.m, self.g
+        row[P_J : P_J + 9] = self.J.reshape(9)
         for col, key in (
-            (GEO_P_K_X, "k_x"),
-            (GEO_P_K_V, "k_v"),
-            (GEO_P_K_R, "k_R"),
-            (GEO_P_K_OMEGA, "k_Omega"),
-            (GEO_P_E_X_MAX, "e_x_max"),
+            (P_K_X, "k_x"),
+            (P_K_V, "k_v"),
+            (P_K_R, "k_R"),
+            (P_K_OMEGA, "k_Omega"),
+            (P_E_X_MAX, "e_x_max"),
         ):
             row[col : col + 3] = np.broadcast_to(self.gains[key], (3,))
-        row[GEO_P_MODEL] = 1.0 if derivatives == "model" else 0.0
-        row[GEO_P_PROJECTION] = 1.0 if yaw == "projection" else 0.0
+        row[P_MODEL] = 1.0 if derivatives == "model" else 0.0
+        row[P_PROJECTION] = 1.0 if yaw == "projection" else 0.0
         row.flags.writeable = False
         self._params = row
 
-    # --- KernelController interface ----------------------------------------------------
-    def batch_law(self) -> BatchLaw:
-        return BATCH_LAW
+    BATCH_LAW = BATCH_LAW
 
+    # --- KernelController interface ----------------------------------------------------
     def params(self) -> np.ndarray:
-        """The parameter row (GEO_P_SIZE,), read-only (module docstring)."""
+        """The parameter row (P_SIZE,), read-only (module docstring)."""
         return self._params
 
     # --- every term of the law -------------------------------------------------------

@@ -24,7 +24,7 @@ Corrections to the printed formulas (docs/errata/ch3.md):
 
 The law is written once, as the compiled per-vehicle kernel :func:`_law` on scalars,
 and :func:`evaluate` runs it over a batch of K vehicles (:data:`BATCH_LAW`, an
-:class:`IbvsBatchLaw`); ``IbvsController.evaluate`` is the single-vehicle view (K = 1).
+:class:`ImageFeatureBatchLaw`); ``IbvsController.evaluate`` is the single-vehicle view (K = 1).
 The batch rows (float64, leading axis K):
 
 - measurement ``Y`` (K, IBVS_MEAS_SIZE = 12): ``IBVS_MEAS_S`` s (3) = [s_psi [rad], s_h,
@@ -38,21 +38,19 @@ The batch rows (float64, leading axis K):
   ``IbvsCommand``);
 - state ``XC`` (K, 10): [e_h_hat, v_h_hat, xi_h, e_l_hat, v_l_hat, xi_l, int e_psi,
   int e_phi, int e_theta, int e_yaw];
-- parameters ``P`` (K, IBVS_P_SIZE = 21): the 20 gains of ``DEFAULT_GAINS`` in its order
-  (Table 3.3) from ``IBVS_P_GAINS``, then ``IBVS_P_ANGLE_LIMIT`` [rad].
+- parameters ``P`` (K, P_SIZE = 21): the 20 gains of ``DEFAULT_GAINS`` in its order
+  (Table 3.3) from ``P_GAINS``, then ``P_ANGLE_LIMIT`` [rad].
 """
 
 from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable
 from dataclasses import dataclass
-from typing import NamedTuple
 
 import numpy as np
 
-from controllers.base import ImageFeatureController
+from controllers.base import ACTIVE_ONE, ImageFeatureBatchLaw, ImageFeatureController
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
@@ -69,7 +67,6 @@ __all__ = [
     "outer_closed_loop_z",
     "inner_loop_poles",
     "IbvsGainWarning",
-    "IbvsBatchLaw",
     "BATCH_LAW",
     "evaluate",
     "ibvs_measurement_row",
@@ -88,9 +85,9 @@ __all__ = [
     "IBVS_CMD_PSI_REF",
     "IBVS_CMD_F_BAR",
     "IBVS_CMD_SIZE",
-    "IBVS_P_GAINS",
-    "IBVS_P_ANGLE_LIMIT",
-    "IBVS_P_SIZE",
+    "P_GAINS",
+    "P_ANGLE_LIMIT",
+    "P_SIZE",
 ]
 
 #: Table 3.3.
@@ -126,7 +123,7 @@ IBVS_MEAS_S, IBVS_MEAS_ETA_OUTER, IBVS_MEAS_ETA, IBVS_MEAS_ETA_DOT, IBVS_MEAS_SI
 IBVS_REF_THETA, IBVS_REF_SIZE = 0, 1
 IBVS_CMD_F_T, IBVS_CMD_TAU, IBVS_CMD_PHI_REF, IBVS_CMD_THETA_REF = 0, 1, 4, 5
 IBVS_CMD_PSI_REF, IBVS_CMD_F_BAR, IBVS_CMD_SIZE = 6, 7, 8
-IBVS_P_GAINS, IBVS_P_ANGLE_LIMIT, IBVS_P_SIZE = 0, 20, 21
+P_GAINS, P_ANGLE_LIMIT, P_SIZE = 0, 20, 21
 
 
 class IbvsGainWarning(UserWarning):
@@ -176,33 +173,21 @@ class IbvsCommand:
     f_bar_T: float
 
 
-class IbvsBatchLaw(NamedTuple):
-    """The compiled kernels of an image-feature law over K vehicles (module docstring).
-
-    Attributes:
-        evaluate: ``evaluate(t, XC, Y, REF, P, CMD, XCD, active)`` writes the command
-            rows ``CMD`` and the state derivatives ``XCD`` of every active vehicle
-            (``active`` (K,) bool; False: frozen, rows untouched).
-    """
-
-    evaluate: Callable
-
-
 @njit(cache=True, inline="always")
 def _law(xc, y, ref, prm, cmd, xcd):
     """Eqs. 3.2-3.28 at one vehicle: writes the command row ``cmd`` and ``xcd`` = d xc/dt.
 
     Args:
         xc: (10,) state; y: (IBVS_MEAS_SIZE,) measurement; ref: (IBVS_REF_SIZE,)
-        reference; prm: (IBVS_P_SIZE,) parameters (module docstring).
+        reference; prm: (P_SIZE,) parameters (module docstring).
     """
-    g = IBVS_P_GAINS
+    g = P_GAINS
     K_psi, lh1, lh2, kh, gh, bh = prm[g], prm[g + 1], prm[g + 2], prm[g + 3], prm[g + 4], prm[g + 5]
     ll1, ll2, kl, gl, bl = prm[g + 6], prm[g + 7], prm[g + 8], prm[g + 9], prm[g + 10]
     k1y, k2y, k3y = prm[g + 11], prm[g + 12], prm[g + 13]
     k1f, k2f, k3f = prm[g + 14], prm[g + 15], prm[g + 16]
     k1t, k2t, k3t = prm[g + 17], prm[g + 18], prm[g + 19]
-    lim = prm[IBVS_P_ANGLE_LIMIT]
+    lim = prm[P_ANGLE_LIMIT]
     e_psi = y[IBVS_MEAS_S]
     e_h = y[IBVS_MEAS_S + 1] - 1.0
     e_l = y[IBVS_MEAS_S + 2]
@@ -250,16 +235,14 @@ def _law(xc, y, ref, prm, cmd, xcd):
 
 @njit(cache=True)
 def evaluate(t, XC, Y, REF, P, CMD, XCD, active):
-    """The batch kernel (``IbvsBatchLaw.evaluate``): ``_law`` on every active vehicle."""
+    """The batch kernel (``ImageFeatureBatchLaw.evaluate``): ``_law`` on every active vehicle."""
     for k in range(XC.shape[0]):
         if active[k]:
             _law(XC[k], Y[k], REF[k], P[k], CMD[k], XCD[k])
 
 
 #: The kernels of the law (the same object for every instance).
-BATCH_LAW = IbvsBatchLaw(evaluate=evaluate)
-
-_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
+BATCH_LAW = ImageFeatureBatchLaw(evaluate=evaluate)
 
 
 def ibvs_measurement_row(y: IbvsMeasurement, out: np.ndarray | None = None) -> np.ndarray:
@@ -422,21 +405,21 @@ class IbvsController(ImageFeatureController):
                     msgs += [m for m in gain_condition_violations(self.gains, **kw) if "b_" in m]
         for m in dict.fromkeys(msgs):
             warnings.warn(f"ibvs gains violate Theorem 3.2.1: {m}", IbvsGainWarning, stacklevel=2)
-        row = np.empty(IBVS_P_SIZE)
-        row[IBVS_P_GAINS : IBVS_P_GAINS + len(DEFAULT_GAINS)] = [
+        row = np.empty(P_SIZE)
+        row[P_GAINS : P_GAINS + len(DEFAULT_GAINS)] = [
             float(self.gains[k]) for k in DEFAULT_GAINS
         ]
-        row[IBVS_P_ANGLE_LIMIT] = self.angle_limit
+        row[P_ANGLE_LIMIT] = self.angle_limit
         row.flags.writeable = False
         self._params = row
 
     # ------------------------------------------------------------------ batch
-    def batch_law(self) -> IbvsBatchLaw:
+    def batch_law(self) -> ImageFeatureBatchLaw:
         """The law's kernels (the same object for every instance)."""
         return BATCH_LAW
 
     def params(self) -> np.ndarray:
-        """The parameter row (IBVS_P_SIZE,), read-only (module docstring)."""
+        """The parameter row (P_SIZE,), read-only (module docstring)."""
         return self._params
 
     # ------------------------------------------------------------------ state
@@ -490,5 +473,5 @@ class IbvsController(ImageFeatureController):
         REF = np.array([[float(r.theta)]])
         CMD = np.empty((1, IBVS_CMD_SIZE))
         XCD = np.empty_like(XC)
-        BATCH_LAW.evaluate(float(t), XC, Y, REF, self._params.reshape(1, -1), CMD, XCD, _ACTIVE_ONE)
+        BATCH_LAW.evaluate(float(t), XC, Y, REF, self._params.reshape(1, -1), CMD, XCD, ACTIVE_ONE)
         return XCD[0], ibvs_command_from_row(CMD[0])

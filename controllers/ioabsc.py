@@ -123,7 +123,7 @@ observer differentiator (20,): the filter block is x1, x2, x3 (2 each).
 
 One implementation, compiled (DESIGN.md § Batch-first). The law above is written once,
 as the per-vehicle numba function ``_law`` on 1-D row views (scalars and 3-tuples, no
-array temporaries), and :data:`IOABSC_LAW` holds its batch kernels over K vehicles:
+array temporaries), and :data:`BATCH_LAW` holds its batch kernels over K vehicles:
 ``evaluate`` (command and xc_dot), ``project`` (the estimate projections of
 ``post_step``) and ``lyapunov`` (V_2 + V_omega,2). The class :class:`IOABSC` is the
 readable K = 1 view; ``force_command``, ``x0_for``, ``lyapunov_outer`` and
@@ -171,7 +171,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers.base import BatchLaw, KernelController
+from controllers.base import ACTIVE_ONE, BatchLaw, KernelController
 from controllers.bounds import project_box3, project_rate, saturation_energy3, smooth_saturation
 from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
@@ -223,7 +223,7 @@ from uam_pin.types import (
     command_from_row,
 )
 
-__all__ = ["IOABSC", "IOABSC_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "GRAVITY",
+__all__ = ["IOABSC", "BATCH_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "GRAVITY",
            "P_SIZE", "PARAM_NAMES"]
 
 #: Gravitational acceleration [m/s^2] (= uam_pin.model.GRAVITY).
@@ -243,17 +243,17 @@ DEFAULT_GAINS: dict[str, object] = {
 }
 
 # ------------------------------------------------------------------ xc layout
-XC_A, XC_DF, XC_JV, XC_DT = 0, 1, 4, 10
+XC_A_HAT, XC_D_F, XC_J_V, XC_D_TAU = 0, 1, 4, 10
 #: The differentiator state starts here: x1 (phi_d, theta_d) at 13, x2 at 15 (and the
 #: observer's x3 at 17); the projection count is the last entry (17 or 19).
-XC_FILT = 13
+XC_FILTER = 13
 
 # ------------------------------------------------------ parameter row layout
 #: Gains (Table 4.3): k1, k2, lambda, k_df, k_eta, k_omega; Gamma (6), Upsilon (3).
 P_K1, P_K2, P_LAMBDA, P_K_DF, P_K_ETA, P_K_OMEGA, P_GAMMA, P_UPSILON = 0, 1, 2, 3, 4, 5, 6, 12
 #: Nominal mass [kg] and inertia J (9, row-major) [kg m^2] FRD (read by x0, not by the law),
 #: the initial-estimate factors m_hat0_factor, J_hat0_factor.
-P_M_NOM, P_J_NOM, P_M_HAT0_FACTOR, P_J_HAT0_FACTOR = 15, 16, 25, 26
+P_M_NOMINAL, P_J_NOMINAL, P_M_HAT0_FACTOR, P_J_HAT0_FACTOR = 15, 16, 25, 26
 #: Projection (0/1), a_min, a_max [1/kg], d_f_max [m/s^2], d_tau_max [N m] (inf: off).
 P_PROJECTION, P_A_MIN, P_A_MAX, P_D_F_MAX, P_D_TAU_MAX = 27, 28, 29, 30, 31
 #: Saturated errors z1_max [m], z_eta_max [rad] (inf: off).
@@ -350,14 +350,14 @@ def _outer(xc, y, ref, p):
         force F of eq. 4.16 [N] NED, the estimate rates (4.14 corrected, projected), and
         thrust and raw roll/pitch command of eq. 4.4.
     """
-    k1, k2, a_hat = p[P_K1], p[P_K2], xc[XC_A]
+    k1, k2, a_hat = p[P_K1], p[P_K2], xc[XC_A_HAT]
     saturated = p[P_Z1_MAX] != _INF
     z1, s1, ds1, e_v, z2 = _outer_errors(y, ref, p)
-    F0 = _force_component(0.0, xc[XC_DF], ref[REF_A], s1[0], ds1[0], e_v[0], z2[0],
+    F0 = _force_component(0.0, xc[XC_D_F], ref[REF_A], s1[0], ds1[0], e_v[0], z2[0],
                           k1, k2, a_hat, saturated)
-    F1 = _force_component(0.0, xc[XC_DF + 1], ref[REF_A + 1], s1[1], ds1[1], e_v[1], z2[1],
+    F1 = _force_component(0.0, xc[XC_D_F + 1], ref[REF_A + 1], s1[1], ds1[1], e_v[1], z2[1],
                           k1, k2, a_hat, saturated)
-    F2 = _force_component(GRAVITY, xc[XC_DF + 2], ref[REF_A + 2], s1[2], ds1[2], e_v[2],
+    F2 = _force_component(GRAVITY, xc[XC_D_F + 2], ref[REF_A + 2], s1[2], ds1[2], e_v[2],
                           z2[2], k1, k2, a_hat, saturated)
     F = (F0, F1, F2)
     a_hat_dot = -p[P_LAMBDA] * dot3(z2, F)  # eq. 4.14 (corrected: estimate law)
@@ -365,7 +365,7 @@ def _outer(xc, y, ref, p):
     d_f_hat_dot = (k_df * z2[0], k_df * z2[1], k_df * z2[2])  # eq. 4.14 (corrected)
     proj = p[P_PROJECTION] != 0.0  # keep a_min <= a_hat <= a_max, |d_f_hat_i| <= d_f_max
     a_hat_dot = project_rate(a_hat, a_hat_dot, p[P_A_MIN], p[P_A_MAX], proj)[0]
-    d_f_hat_dot = project_box3(vec3(xc, XC_DF), d_f_hat_dot, p[P_D_F_MAX], proj)[0]
+    d_f_hat_dot = project_box3(vec3(xc, XC_D_F), d_f_hat_dot, p[P_D_F_MAX], proj)[0]
     psi = ref[REF_PSI] if p[P_YAW_DESIRED] != 0.0 else y[STATE_ETA + 2]
     u, phi_d, theta_d = _thrust_attitude(F0, F1, F2, psi)  # eq. 4.4
     return z1, z2, F, a_hat_dot, d_f_hat_dot, u, phi_d, theta_d
@@ -377,16 +377,16 @@ def _differentiator(xc, p, u0, u1):
     """The attitude-command differentiator of both channels at input (u0, u1) = (phi_d,
     theta_d): (value, rate, accel, x3_dot), each a 2-tuple (x3_dot: the observer's third
     state rate; 0 for the low-pass filter, which has none)."""
-    x10, x11 = xc[XC_FILT], xc[XC_FILT + 1]
-    x20, x21 = xc[XC_FILT + 2], xc[XC_FILT + 3]
+    x10, x11 = xc[XC_FILTER], xc[XC_FILTER + 1]
+    x20, x21 = xc[XC_FILTER + 2], xc[XC_FILTER + 3]
     if p[P_DIFF] == _DIFF_LOWPASS:
         w2, two_zw, vmax, rmax = p[P_LP_W2], p[P_LP_TWO_ZW], p[P_TILT_MAX], p[P_TILT_RATE_MAX]
         acc0 = lowpass_accel(x10, x20, u0, w2, two_zw, vmax, rmax)
         acc1 = lowpass_accel(x11, x21, u1, w2, two_zw, vmax, rmax)
         return (x10, x11), (x20, x21), (acc0, acc1), (0.0, 0.0)
     l1, l2, l3 = p[P_OBS_L1], p[P_OBS_L2], p[P_OBS_L3]
-    r0, a0, j0 = observer_derivative(x10, x20, xc[XC_FILT + 4], u0, l1, l2, l3)
-    r1, a1, j1 = observer_derivative(x11, x21, xc[XC_FILT + 5], u1, l1, l2, l3)
+    r0, a0, j0 = observer_derivative(x10, x20, xc[XC_FILTER + 4], u0, l1, l2, l3)
+    r1, a1, j1 = observer_derivative(x11, x21, xc[XC_FILTER + 5], u1, l1, l2, l3)
     return (x10, x11), (r0, r1), (a0, a1), (j0, j1)
 
 
@@ -450,17 +450,17 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
     b1 = Wd_sigma[1] + W_x[1] - damp[1]
     b2 = Wd_sigma[2] + W_x[2] - damp[2]
     Y = regressor_entries(omega, (b0, b1, b2))  # Phi(omega) + Psi(omega_bar_d), eq. 4.36
-    YJ = regressor_times(Y, xc[XC_JV : XC_JV + 6])
+    YJ = regressor_times(Y, xc[XC_J_V : XC_J_V + 6])
     v = W_inv_T_times(w, s)  # W^-T s_eta
-    tau = (-k_omega * z[0] - v[0] + YJ[0] - xc[XC_DT],  # eq. 4.41
-           -k_omega * z[1] - v[1] + YJ[1] - xc[XC_DT + 1],
-           -k_omega * z[2] - v[2] + YJ[2] - xc[XC_DT + 2])
+    tau = (-k_omega * z[0] - v[0] + YJ[0] - xc[XC_D_TAU],  # eq. 4.41
+           -k_omega * z[1] - v[1] + YJ[1] - xc[XC_D_TAU + 1],
+           -k_omega * z[2] - v[2] + YJ[2] - xc[XC_D_TAU + 2])
     YTz = regressor_t_times(Y, z)
     g = P_GAMMA
     J_v_hat_dot = (-p[g] * YTz[0], -p[g + 1] * YTz[1], -p[g + 2] * YTz[2],  # eq. 4.43
                    -p[g + 3] * YTz[3], -p[g + 4] * YTz[4], -p[g + 5] * YTz[5])  # (corrected)
     d_tau_hat_dot = (p[P_UPSILON] * z[0], p[P_UPSILON + 1] * z[1], p[P_UPSILON + 2] * z[2])
-    d_tau_hat_dot = project_box3(vec3(xc, XC_DT), d_tau_hat_dot, p[P_D_TAU_MAX],
+    d_tau_hat_dot = project_box3(vec3(xc, XC_D_TAU), d_tau_hat_dot, p[P_D_TAU_MAX],
                                  p[P_PROJECTION] != 0.0)[0]  # |d_tau_hat_i| <= d_tau_max
     return tau, J_v_hat_dot, d_tau_hat_dot
 
@@ -479,12 +479,12 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     cmd[CMD_U] = u
     for i in range(3):
         cmd[CMD_TAU + i] = tau[i]
-        xcd[XC_DF + i] = d_f_hat_dot[i]
-        xcd[XC_DT + i] = d_tau_hat_dot[i]
-    xcd[XC_A] = a_hat_dot
+        xcd[XC_D_F + i] = d_f_hat_dot[i]
+        xcd[XC_D_TAU + i] = d_tau_hat_dot[i]
+    xcd[XC_A_HAT] = a_hat_dot
     for i in range(6):
-        xcd[XC_JV + i] = J_v_hat_dot[i]
-    f = XC_FILT
+        xcd[XC_J_V + i] = J_v_hat_dot[i]
+    f = XC_FILTER
     xcd[f], xcd[f + 1] = rate[0], rate[1]  # x1_dot
     xcd[f + 2], xcd[f + 3] = accel[0], accel[1]  # x2_dot
     if p[P_DIFF] == _DIFF_LOWPASS:
@@ -495,7 +495,7 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
 
 
 @njit(cache=True)
-def _evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
+def evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
     """``BatchLaw.evaluate`` of IOABSC: ``_law`` at every active vehicle."""
     for k in range(XC.shape[0]):
         if active[k]:
@@ -509,21 +509,21 @@ def _project_one(xc, p):
     if p[P_PROJECTION] == 0.0:
         return
     a_lo, a_hi, df_hi, dt_hi = p[P_A_MIN], p[P_A_MAX], p[P_D_F_MAX], p[P_D_TAU_MAX]
-    at_bound = xc[XC_A] <= a_lo or xc[XC_A] >= a_hi
+    at_bound = xc[XC_A_HAT] <= a_lo or xc[XC_A_HAT] >= a_hi
     for i in range(3):
-        at_bound = at_bound or abs(xc[XC_DF + i]) >= df_hi or abs(xc[XC_DT + i]) >= dt_hi
+        at_bound = at_bound or abs(xc[XC_D_F + i]) >= df_hi or abs(xc[XC_D_TAU + i]) >= dt_hi
     if not at_bound:
         return
-    xc[XC_A] = min(max(xc[XC_A], a_lo), a_hi)
+    xc[XC_A_HAT] = min(max(xc[XC_A_HAT], a_lo), a_hi)
     for i in range(3):
-        xc[XC_DF + i] = min(max(xc[XC_DF + i], -df_hi), df_hi)
-        xc[XC_DT + i] = min(max(xc[XC_DT + i], -dt_hi), dt_hi)
-    pc = XC_FILT + 4 if p[P_DIFF] == _DIFF_LOWPASS else XC_FILT + 6
+        xc[XC_D_F + i] = min(max(xc[XC_D_F + i], -df_hi), df_hi)
+        xc[XC_D_TAU + i] = min(max(xc[XC_D_TAU + i], -dt_hi), dt_hi)
+    pc = XC_FILTER + 4 if p[P_DIFF] == _DIFF_LOWPASS else XC_FILTER + 6
     xc[pc] += 1.0
 
 
 @njit(cache=True)
-def _project(t, XC, P, active):
+def project(t, XC, P, active):
     """``BatchLaw.project`` of IOABSC (in place)."""
     for k in range(XC.shape[0]):
         if active[k]:
@@ -534,8 +534,8 @@ def _project(t, XC, P, active):
 def _lyapunov_outer(xc, y, ref, tr, p):
     """V_2 of eq. 4.11 (saturated form with z1_max) with the true a and d_f."""
     z1, _, _, _, z2 = _outer_errors(y, ref, p)
-    d_f_tilde = sub3(vec3(tr, TRUTH_D_F), vec3(xc, XC_DF))
-    a_tilde = 1.0 / tr[TRUTH_M] - xc[XC_A]
+    d_f_tilde = sub3(vec3(tr, TRUTH_D_F), vec3(xc, XC_D_F))
+    a_tilde = 1.0 / tr[TRUTH_M] - xc[XC_A_HAT]
     w = 0.5 / p[P_K_DF]
     e_d = 0.0
     for i in range(3):
@@ -554,16 +554,16 @@ def _lyapunov_inner(xc, y, ref, tr, p):
     z_eta, _, _, _, z, _ = _attitude_errors(y, p, eta_d, eta_d_dot)
     J = tr[TRUTH_J : TRUTH_J + 9]
     zJ = mat_t_vec(J, z)  # (z_omega' J)'
-    E_J = inertia_estimate_energy(J, xc[XC_JV : XC_JV + 6], p[P_GAMMA : P_GAMMA + 6])
+    E_J = inertia_estimate_energy(J, xc[XC_J_V : XC_J_V + 6], p[P_GAMMA : P_GAMMA + 6])
     e_d = 0.0
     for i in range(3):
-        d = tr[TRUTH_D_TAU + i] - xc[XC_DT + i]
+        d = tr[TRUTH_D_TAU + i] - xc[XC_D_TAU + i]
         e_d += d * (d / p[P_UPSILON + i])
     return saturation_energy3(z_eta, p[P_Z_ETA_MAX]) + 0.5 * dot3(zJ, z) + E_J + 0.5 * e_d
 
 
 @njit(cache=True)
-def _lyapunov(t, XC, Y, REF, TR, P, V, active):
+def lyapunov(t, XC, Y, REF, TR, P, V, active):
     """``BatchLaw.lyapunov`` of IOABSC: V = V_2 + V_omega,2 of every active vehicle."""
     for k in range(XC.shape[0]):
         if active[k]:
@@ -572,15 +572,14 @@ def _lyapunov(t, XC, Y, REF, TR, P, V, active):
 
 
 #: The batch kernels of IOABSC (``controllers.base.BatchLaw``).
-IOABSC_LAW = BatchLaw(evaluate=_evaluate, project=_project, lyapunov=_lyapunov)
+BATCH_LAW = BatchLaw(evaluate=evaluate, project=project, lyapunov=lyapunov)
 
-_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
 
 
 class IOABSC(KernelController):
     """Inner-outer loop adaptive backstepping of Ch. 4 (see the module docstring).
 
-    The K = 1 view of :data:`IOABSC_LAW`. Instances are read-only after construction
+    The K = 1 view of :data:`BATCH_LAW`. Instances are read-only after construction
     (the parameter row is built once); build a new one to change a gain.
 
     Args:
@@ -603,6 +602,7 @@ class IOABSC(KernelController):
 
     name = "ioabsc"
     needs_truth = False
+    BATCH_LAW = BATCH_LAW
 
     _OPTIONS = (
         "m_hat0_factor",
@@ -707,8 +707,8 @@ class IOABSC(KernelController):
                 f"ioabsc: option 'differentiator' must be 'lowpass' or 'observer', "
                 f"got {self.differentiator!r}"
             )
-        self._filt = slice(XC_FILT, XC_FILT + self.filter.n_states)
-        self._pc = XC_FILT + self.filter.n_states
+        self._filt = slice(XC_FILTER, XC_FILTER + self.filter.n_states)
+        self._pc = XC_FILTER + self.filter.n_states
         self.n_xc = self._pc + 1
         self.projection_count = 0
         self._params = self._build_params()
@@ -723,8 +723,8 @@ class IOABSC(KernelController):
         p[P_K_DF], p[P_K_ETA], p[P_K_OMEGA] = self.k_df, self.k_eta, self.k_omega
         p[P_GAMMA : P_GAMMA + 6] = self.Gamma
         p[P_UPSILON : P_UPSILON + 3] = self.Upsilon
-        p[P_M_NOM] = self.m_nominal
-        p[P_J_NOM : P_J_NOM + 9] = self.J_nominal.reshape(9)
+        p[P_M_NOMINAL] = self.m_nominal
+        p[P_J_NOMINAL : P_J_NOMINAL + 9] = self.J_nominal.reshape(9)
         p[P_M_HAT0_FACTOR], p[P_J_HAT0_FACTOR] = self.m_hat0_factor, self.J_hat0_factor
         p[P_PROJECTION] = float(self.projection)
         p[P_A_MIN], p[P_A_MAX] = self.a_min, off(self.a_max)
@@ -743,9 +743,6 @@ class IOABSC(KernelController):
             p[P_OBS_L1 : P_OBS_L3 + 1] = self.filter.kernel_params
         p[P_ATT_REF] = float(self.attitude_reference is not None)
         return p
-
-    def batch_law(self) -> BatchLaw:
-        return IOABSC_LAW
 
     def params(self) -> np.ndarray:
         """The parameter row (P_SIZE,) (layout: the ``P_*`` constants, ``PARAM_NAMES``);
@@ -774,8 +771,8 @@ class IOABSC(KernelController):
     def x0(self) -> np.ndarray:
         """a_hat(0) = 1/(0.7 m), J_v_hat(0) = 0.6 J_v, d_hat = 0, filter at rest (Sec. 4.4)."""
         xc = np.zeros(self.n_xc)
-        xc[XC_A] = 1.0 / (self.m_hat0_factor * self.m_nominal)
-        xc[XC_JV : XC_JV + 6] = self.J_hat0_factor * Jv_from_J(
+        xc[XC_A_HAT] = 1.0 / (self.m_hat0_factor * self.m_nominal)
+        xc[XC_J_V : XC_J_V + 6] = self.J_hat0_factor * Jv_from_J(
             0.5 * (self.J_nominal + self.J_nominal.T))
         xc[self._filt] = self.filter.x0()
         return xc
@@ -805,20 +802,20 @@ class IOABSC(KernelController):
             raise InputError(
                 f"ioabsc.estimates: xc must be (n_xc,) or (N, n_xc) with n_xc = {self.n_xc}, "
                 f"got shape {xc.shape}")
-        a_hat = xc[..., XC_A]
+        a_hat = xc[..., XC_A_HAT]
         with np.errstate(divide="ignore"):
             m_hat = np.where(a_hat != 0, 1.0 / np.where(a_hat != 0, a_hat, 1.0), np.inf)
-        J_v_hat = xc[..., XC_JV : XC_JV + 6].copy()
+        J_v_hat = xc[..., XC_J_V : XC_J_V + 6].copy()
         J_hat = J_from_Jv(J_v_hat)  # (..., 3, 3)
         return {
             "a_hat": np.float64(a_hat) if xc.ndim == 1 else a_hat.copy(),
             "m_hat": np.float64(m_hat) if xc.ndim == 1 else m_hat,
-            "d_f_hat": xc[..., XC_DF : XC_DF + 3].copy(),
+            "d_f_hat": xc[..., XC_D_F : XC_D_F + 3].copy(),
             "J_v_hat": J_v_hat,
             "J_hat": J_hat,
-            "d_tau_hat": xc[..., XC_DT : XC_DT + 3].copy(),
-            "phi_theta_d": xc[..., XC_FILT : XC_FILT + 2].copy(),
-            "phi_theta_d_dot": xc[..., XC_FILT + 2 : XC_FILT + 4].copy(),
+            "d_tau_hat": xc[..., XC_D_TAU : XC_D_TAU + 3].copy(),
+            "phi_theta_d": xc[..., XC_FILTER : XC_FILTER + 2].copy(),
+            "phi_theta_d_dot": xc[..., XC_FILTER + 2 : XC_FILTER + 4].copy(),
             "projection_count": (np.float64(xc[self._pc]) if xc.ndim == 1
                                  else xc[..., self._pc].copy()),
         }
@@ -830,7 +827,7 @@ class IOABSC(KernelController):
         XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
         CMD = np.empty((1, CMD_SIZE))
         XCD = np.empty_like(XC)
-        _evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, _ACTIVE_ONE)
+        evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, ACTIVE_ONE)
         return XCD[0], command_from_row(CMD[0])
 
     def force_command(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference) -> np.ndarray:
@@ -866,5 +863,5 @@ class IOABSC(KernelController):
         assumption (perfect inner loop / exact attitude-reference derivatives), not the sum."""
         XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
         V = np.empty(1)
-        _lyapunov(float(t), XC, Y, REF, TR, P, V, _ACTIVE_ONE)
+        lyapunov(float(t), XC, Y, REF, TR, P, V, ACTIVE_ONE)
         return float(V[0])

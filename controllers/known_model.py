@@ -71,9 +71,9 @@ BASELINE_GAINS: dict[str, object] = {
 #: Parameter-row head of the baselines (``KnownModelController.params``), float64:
 #: k1 0, k2 1, k3 2, k4 3:6 (diag), k_psi1 6, gamma4 7, u_min [N] 8, projection 9 (0/1),
 #: m_nominal [kg] 10, J_nominal 11:20 (row-major [kg m^2]). Each design appends its own
-#: columns from ``KM_SIZE`` on.
-KM_K1, KM_K2, KM_K3, KM_K4, KM_K_PSI1, KM_GAMMA4 = 0, 1, 2, 3, 6, 7
-KM_U_MIN, KM_PROJECTION, KM_M_NOMINAL, KM_J_NOMINAL, KM_SIZE = 8, 9, 10, 11, 20
+#: columns from ``P_HEAD_SIZE`` on.
+P_K1, P_K2, P_K3, P_K4, P_K_PSI1, P_GAMMA4 = 0, 1, 2, 3, 6, 7
+P_U_MIN, P_PROJECTION, P_M_NOMINAL, P_J_NOMINAL, P_HEAD_SIZE = 8, 9, 10, 11, 20
 
 
 class KnownModelTerms(NamedTuple):
@@ -170,14 +170,14 @@ def known_model_lyapunov(tm, J, k1, k2, k3, k4, k_psi1, gamma4):
 
 @njit(cache=True)
 def known_model_step(xc, y, ref, p, a_c, J_c, d_f_c, d_tau_c, cmd, xcd):
-    """The baselines' common step: :func:`known_model_law` with the ``KM_*`` gains of ``p``.
+    """The baselines' common step: :func:`known_model_law` with the ``P_*`` gains of ``p``.
 
     Writes ``cmd = [u, tau]`` and ``xcd[0:2] = [u_dot, projection acted (0/1)]`` (the state
     head ``xc = [u, proj_u_time, ...]``) and returns the law's terms.
     """
-    tm = known_model_law(y, ref, xc[0], a_c, J_c, d_f_c, d_tau_c, p[KM_K1], p[KM_K2], p[KM_K3],
-                         vec3(p, KM_K4), p[KM_K_PSI1], p[KM_GAMMA4], p[KM_U_MIN],
-                         p[KM_PROJECTION] != 0.0)
+    tm = known_model_law(y, ref, xc[0], a_c, J_c, d_f_c, d_tau_c, p[P_K1], p[P_K2], p[P_K3],
+                         vec3(p, P_K4), p[P_K_PSI1], p[P_GAMMA4], p[P_U_MIN],
+                         p[P_PROJECTION] != 0.0)
     tau = tm[13]
     cmd[0] = xc[0]
     cmd[1], cmd[2], cmd[3] = tau[0], tau[1], tau[2]
@@ -188,29 +188,28 @@ def known_model_step(xc, y, ref, p, a_c, J_c, d_f_c, d_tau_c, cmd, xcd):
 
 @njit(cache=True)
 def known_model_lyapunov_of(tm, tr, p):
-    """(V, dissipation) of :func:`known_model_lyapunov`: ``KM_*`` gains of p, J of the truth."""
-    return known_model_lyapunov(tm, tr[TRUTH_J:TRUTH_J + 9], p[KM_K1], p[KM_K2], p[KM_K3],
-                                vec3(p, KM_K4), p[KM_K_PSI1], p[KM_GAMMA4])
+    """(V, dissipation) of :func:`known_model_lyapunov`: ``P_*`` gains of p, J of the truth."""
+    return known_model_lyapunov(tm, tr[TRUTH_J:TRUTH_J + 9], p[P_K1], p[P_K2], p[P_K3],
+                                vec3(p, P_K4), p[P_K_PSI1], p[P_GAMMA4])
 
 
 @njit(cache=True)
 def known_model_project(xc, p):
     """Clip u at its floor after a step (projection overshoot of RK4), in place."""
-    if p[KM_PROJECTION] != 0.0 and xc[0] < p[KM_U_MIN]:
-        xc[0] = p[KM_U_MIN]
+    if p[P_PROJECTION] != 0.0 and xc[0] < p[P_U_MIN]:
+        xc[0] = p[P_U_MIN]
 
 
 class KnownModelController(KernelController):
     """Object view shared by AKBSC, UDBSC and DOBSC over their batch kernels.
 
-    State ``xc = [u, proj_u_time, *extra]``; parameter row ``[KM_* head, *design]``.
+    State ``xc = [u, proj_u_time, *extra]``; parameter row ``[P_* head, *design]``.
     Subclasses set ``n_extra`` (or an instance attribute), ``_law_kernel`` (the module's
     per-vehicle ``_law``), ``_model_kernel`` (its ``_model(xc, tr, p) -> (a_c, J_c,
     d_f_c, d_tau_c)``), ``BATCH_LAW`` and ``_design_params()`` (the columns after the head).
     """
 
     n_extra = 0
-    BATCH_LAW = None
     _law_kernel: Callable
     _model_kernel: Callable
 
@@ -225,11 +224,8 @@ class KnownModelController(KernelController):
         self.projection = bool(projection)
         self.u_min = 0.05 * m_nominal * GRAVITY if u_min is None else float(u_min)
 
-    def batch_law(self):
-        return self.BATCH_LAW
-
     def params(self) -> np.ndarray:
-        """The parameter row: the ``KM_*`` head, then the design's columns (module docstring)."""
+        """The parameter row: the ``P_*`` head, then the design's columns (module docstring)."""
         g = self.gains
         return np.concatenate((
             [g["k1"], g["k2"], g["k3"]], np.reshape(g["k4"], 3),

@@ -16,7 +16,7 @@ of Table 5.1.
 
 Kernels (issue 12): :func:`_law` (per vehicle, compiled), batch :func:`evaluate`,
 :func:`project`, :func:`lyapunov` (``BATCH_LAW``); the ``UDBSC`` object is their K = 1
-view. Parameter row (``UDBSC.params``, (21,) float64): the baselines' head ``KM_*`` of
+view. Parameter row (``UDBSC.params``, (21,) float64): the baselines' head ``P_*`` of
 ``known_model`` (columns 0:20), then ``20 use_truth`` (1: m, J from the truth
 row; 0: m_nominal, J_nominal of the head).
 """
@@ -27,9 +27,9 @@ import numpy as np
 
 from controllers.base import BatchLaw
 from controllers.known_model import (
-    KM_J_NOMINAL,
-    KM_M_NOMINAL,
-    KM_SIZE,
+    P_HEAD_SIZE,
+    P_J_NOMINAL,
+    P_M_NOMINAL,
     KnownModelController,
     known_model_lyapunov_of,
     known_model_project,
@@ -42,7 +42,7 @@ from uam_pin.types import CMD_SIZE, TRUTH_J, TRUTH_M
 __all__ = ["UDBSC", "BATCH_LAW", "evaluate", "project", "lyapunov"]
 
 #: Parameter column after the baselines' head (module docstring).
-P_USE_TRUTH, P_SIZE = KM_SIZE, KM_SIZE + 1
+P_USE_TRUTH, P_SIZE = P_HEAD_SIZE, P_HEAD_SIZE + 1
 
 
 @njit(cache=True)
@@ -51,7 +51,7 @@ def _model(xc, tr, p):
     zero = (0.0, 0.0, 0.0)
     if p[P_USE_TRUTH] != 0.0:
         return 1.0 / tr[TRUTH_M], tr[TRUTH_J:TRUTH_J + 9], zero, zero
-    return 1.0 / p[KM_M_NOMINAL], p[KM_J_NOMINAL:KM_J_NOMINAL + 9], zero, zero
+    return 1.0 / p[P_M_NOMINAL], p[P_J_NOMINAL:P_J_NOMINAL + 9], zero, zero
 
 
 @njit(cache=True)

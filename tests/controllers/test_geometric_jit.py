@@ -126,13 +126,13 @@ def test_params_row_is_the_documented_layout_and_read_only():
     c = GeometricController(2.0, np.diag([0.03, 0.04, 0.05]), {"k_R": [1.0, 2.0, 3.0]},
                             derivatives="reference", yaw="euler", gravity=9.8)
     p = c.params()
-    assert p.shape == (geo.GEO_P_SIZE,) and c.batch_law() is BATCH_LAW
-    assert p[geo.GEO_P_M] == 2.0 and p[geo.GEO_P_G] == 9.8
-    np.testing.assert_array_equal(p[geo.GEO_P_J:geo.GEO_P_J + 9], c.J.ravel())
-    np.testing.assert_array_equal(p[geo.GEO_P_K_R:geo.GEO_P_K_R + 3], [1.0, 2.0, 3.0])
-    np.testing.assert_array_equal(p[geo.GEO_P_K_X:geo.GEO_P_K_X + 3], c.gains["k_x"])
-    np.testing.assert_array_equal(p[geo.GEO_P_E_X_MAX:geo.GEO_P_E_X_MAX + 3], 0.6)
-    assert p[geo.GEO_P_MODEL] == 0.0 and p[geo.GEO_P_PROJECTION] == 0.0
+    assert p.shape == (geo.P_SIZE,) and c.batch_law() is BATCH_LAW
+    assert p[geo.P_M] == 2.0 and p[geo.P_G] == 9.8
+    np.testing.assert_array_equal(p[geo.P_J:geo.P_J + 9], c.J.ravel())
+    np.testing.assert_array_equal(p[geo.P_K_R:geo.P_K_R + 3], [1.0, 2.0, 3.0])
+    np.testing.assert_array_equal(p[geo.P_K_X:geo.P_K_X + 3], c.gains["k_x"])
+    np.testing.assert_array_equal(p[geo.P_E_X_MAX:geo.P_E_X_MAX + 3], 0.6)
+    assert p[geo.P_MODEL] == 0.0 and p[geo.P_PROJECTION] == 0.0
     with pytest.raises(ValueError):
         p[0] = 1.0
-    assert GeometricController(2.0, np.eye(3) * 0.03).params()[geo.GEO_P_MODEL] == 1.0
+    assert GeometricController(2.0, np.eye(3) * 0.03).params()[geo.P_MODEL] == 1.0

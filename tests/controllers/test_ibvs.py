@@ -13,9 +13,9 @@ from controllers.ibvs import (
     BATCH_LAW,
     DEFAULT_GAINS,
     IBVS_CMD_SIZE,
-    IBVS_P_ANGLE_LIMIT,
-    IBVS_P_GAINS,
-    IBVS_P_SIZE,
+    P_ANGLE_LIMIT,
+    P_GAINS,
+    P_SIZE,
     IbvsController,
     IbvsGainWarning,
     IbvsMeasurement,
@@ -373,7 +373,7 @@ def test_compiled_and_plain_python_kernel_agree_bitwise():
     # every clamp is exercised both ways: thrust at 0 and 1 and between, roll and pitch refs
     f_T = cmd[:, 0]
     assert (f_T == 0.0).any() and (f_T == 1.0).any() and ((f_T > 0) & (f_T < 1)).any()
-    lim = P[:, IBVS_P_ANGLE_LIMIT]
+    lim = P[:, P_ANGLE_LIMIT]
     for col in (4, 5):
         assert (np.abs(cmd[:, col]) == lim).any() and (np.abs(cmd[:, col]) < lim).any()
 
@@ -386,7 +386,7 @@ def test_batch_of_seven_gain_sets_equals_seven_single_calls_bitwise():
                                       for k, v in DEFAULT_GAINS.items()},
                                angle_limit_rad=rng.uniform(0.2, 1.2)) for _ in range(7)]
     P = np.array([c.params() for c in ctls])
-    assert len({row.tobytes() for row in P}) == 7 and P.shape == (7, IBVS_P_SIZE)
+    assert len({row.tobytes() for row in P}) == 7 and P.shape == (7, P_SIZE)
     for _ in range(5):
         XC, Y, REF = _random_rows(rng, 7)
         CMD, XCD = np.full((7, IBVS_CMD_SIZE), np.nan), np.full((7, 10), np.nan)
@@ -412,10 +412,10 @@ def test_params_row_layout():
     c = IbvsController(gains={"k_h": 0.5}, angle_limit_rad=0.3)
     p = c.params()
     assert c.batch_law() is BATCH_LAW
-    np.testing.assert_array_equal(p[IBVS_P_GAINS:IBVS_P_GAINS + 20],
+    np.testing.assert_array_equal(p[P_GAINS:P_GAINS + 20],
                                   [c.gains[k] for k in DEFAULT_GAINS])
-    assert p[IBVS_P_GAINS + list(DEFAULT_GAINS).index("k_h")] == 0.5
-    assert p[IBVS_P_ANGLE_LIMIT] == 0.3
+    assert p[P_GAINS + list(DEFAULT_GAINS).index("k_h")] == 0.5
+    assert p[P_ANGLE_LIMIT] == 0.3
     with pytest.raises(ValueError):
         p[0] = 1.0
 

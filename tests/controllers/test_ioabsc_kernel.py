@@ -15,8 +15,8 @@ from kernel_subprocess import assert_compiled_equals_python
 from scipy.spatial.transform import Rotation
 
 from controllers.ioabsc import (
+    BATCH_LAW,
     IOABSC,
-    IOABSC_LAW,
     P_A_MAX,
     P_ATT_REF,
     P_DIFF,
@@ -104,11 +104,11 @@ def _kernel_outputs(XC, Y, REF, TR, P, active, t):
     K = XC.shape[0]
     CMD = np.full((K, CMD_SIZE), np.nan)
     XCD = np.full_like(XC, np.nan)
-    IOABSC_LAW.evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active)
+    BATCH_LAW.evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active)
     XCP = XC.copy()
-    IOABSC_LAW.project(t, XCP, P, active)
+    BATCH_LAW.project(t, XCP, P, active)
     V = np.full(K, np.nan)
-    IOABSC_LAW.lyapunov(t, XC, Y, REF, TR, P, V, active)
+    BATCH_LAW.lyapunov(t, XC, Y, REF, TR, P, V, active)
     return CMD, XCD, XCP, V
 
 
@@ -202,8 +202,8 @@ def test_parameter_row_layout():
     assert len(PARAM_NAMES) == P_SIZE == len(set(PARAM_NAMES))
     import controllers.ioabsc as mod
 
-    first = {"P_GAMMA": "Gamma[0]", "P_UPSILON": "Upsilon[0]", "P_M_NOM": "m_nominal",
-             "P_J_NOM": "J_nominal[0,0]", "P_J_HAT0_FACTOR": "J_hat0_factor",
+    first = {"P_GAMMA": "Gamma[0]", "P_UPSILON": "Upsilon[0]", "P_M_NOMINAL": "m_nominal",
+             "P_J_NOMINAL": "J_nominal[0,0]", "P_J_HAT0_FACTOR": "J_hat0_factor",
              "P_YAW_DESIRED": "yaw_desired",
              "P_RAW_ATT": "raw_attitude_error", "P_DIFF": "differentiator",
              "P_BANDWIDTH": "filter_bandwidth", "P_DAMPING": "filter_damping",
