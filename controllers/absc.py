@@ -366,9 +366,10 @@ class ABSC(AdaptiveBackstepping):
         the transient of a zero initial state.
         """
         xc = self.x0()
-        XC, Y, REF, TR, P = self._rows(xc, y, r, None)
-        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
-        omega_d, rate0 = _filter_start(float(t), XC[0], Y[0], REF[0], TR[0], P[0], cmd, xcd)
+        k1 = self._rows(t, xc, y, r, None)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(k1.XC.shape[1])
+        omega_d, rate0 = _filter_start(float(t), k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0],
+                                       k1.P[0], cmd, xcd)
         xc[XC_FILTER:XC_FILTER + 6] = self.filter.x0(np.array(omega_d), np.array(rate0))
         return xc
 
@@ -396,10 +397,10 @@ class ABSC(AdaptiveBackstepping):
             ``z4^T J (omega_d_dot_filter - omega_d_dot_exact)``, so that
             ``dV/dt = -diss + rise`` exactly along the nominal closed loop.
         """
-        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
-        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
-        V, diss, exact, rise, tm = _lyapunov_terms(float(t), XC[0], Y[0], REF[0], TR[0], P[0],
-                                                   cmd, xcd)
+        k1 = self._rows(t, xc, y, r, truth)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(k1.XC.shape[1])
+        V, diss, exact, rise, tm = _lyapunov_terms(float(t), k1.XC[0], k1.Y[0], k1.REF[0],
+                                                   k1.TR[0], k1.P[0], cmd, xcd)
         return {
             "V": float(V),
             "diss": float(diss),

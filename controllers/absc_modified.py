@@ -454,10 +454,10 @@ class ABSCModified(AdaptiveBackstepping):
             omega_dot: (3,) true angular acceleration [rad/s^2]; if given,
                 ``V_4b_dot`` = the right side of eq. 5.78 is returned too.
         """
-        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
-        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
-        V_4b, V_4c, diss_4b, diss_4c, tm = _lyapunov_terms(float(t), XC[0], Y[0], REF[0], TR[0],
-                                                           P[0], cmd, xcd)
+        k1 = self._rows(t, xc, y, r, truth)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(k1.XC.shape[1])
+        V_4b, V_4c, diss_4b, diss_4c, tm = _lyapunov_terms(
+            float(t), k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0], k1.P[0], cmd, xcd)
         out = {"V_4b": float(V_4b), "V_4c": float(V_4c), "diss_4b": float(diss_4b),
                "diss_4c": float(diss_4c)}
         if omega_dot is not None:

@@ -221,11 +221,21 @@ class AdaptiveBackstepping(KernelController):
             Jv_from_J(J_nominal), self.J_v_hat0, float(inertia_factor_max)
         )
         g = self.gains
-        #: k_bar of Sec. 5.4 (a column of the parameter row, so a test can set the printed one)
         self.k_bar = bc.backstepping_constants(g["k1"], g["k2"], g["k3"], g["k_df"])[3]
 
+    @property
+    def k_bar(self) -> float:
+        """k_bar of Sec. 5.4, a column of the parameter row. The one attribute that may be
+        set after construction (a test sets the printed value): the row is then rebuilt."""
+        return self._k_bar
+
+    @k_bar.setter
+    def k_bar(self, value: float) -> None:
+        self._k_bar = float(value)
+        self._params_row = None
+
     # ------------------------------------------------------------------ kernels
-    def params(self) -> np.ndarray:
+    def _build_params(self) -> np.ndarray:
         """The parameter row: the ``P_*`` head (module docstring), then the variant's columns."""
         g = self.gains
         return np.concatenate((
@@ -242,9 +252,9 @@ class AdaptiveBackstepping(KernelController):
 
     def _law_at(self, t, xc, y, r, truth=None):
         """(the law's terms tuple, cmd row, xc_dot) at one vehicle."""
-        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
-        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
-        tm = self._law_kernel(float(t), XC[0], Y[0], REF[0], TR[0], P[0], cmd, xcd)
+        k1 = self._rows(t, xc, y, r, truth)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(k1.XC.shape[1])
+        tm = self._law_kernel(float(t), k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0], k1.P[0], cmd, xcd)
         return tm, cmd, xcd
 
     # ------------------------------------------------------------------ state
@@ -263,7 +273,7 @@ class AdaptiveBackstepping(KernelController):
         """
         xc = np.asarray(xc, dtype=float)
         p = XC_VARIANT + self.n_variant
-        u = _thrusts(np.ascontiguousarray(xc.reshape(-1, xc.shape[-1])), self.params())
+        u = _thrusts(np.ascontiguousarray(xc.reshape(-1, xc.shape[-1])), self.params().copy())
         return {
             "u": u.reshape(xc.shape[:-1]),
             "a_hat": xc[..., XC_A_HAT].copy(),
@@ -278,7 +288,7 @@ class AdaptiveBackstepping(KernelController):
 
     def a_hat_u(self, xc: np.ndarray) -> tuple[float, float]:
         """(a_hat [1/kg], u [N]) of the state (the kernel :func:`a_hat_u`)."""
-        a, u = a_hat_u(np.ascontiguousarray(xc, dtype=float), self.params())
+        a, u = a_hat_u(np.ascontiguousarray(xc, dtype=float), self.params().copy())
         return float(a), float(u)
 
     @staticmethod

@@ -23,8 +23,9 @@ engine calls, of one of three contracts defined here:
 - :class:`ImageFeatureBatchLaw` (image features: ``evaluate``),
 - :class:`ArmBatchLaw` (the arm's joint law: ``evaluate``, ``project``),
 
-and a parameter row per vehicle (``params()``) whose columns are the module's
-``P_*`` constants, with ``P_SIZE`` columns in all. :class:`KernelController` is the
+and a parameter row per vehicle (``params()``, built once, read-only) whose columns
+are the module's ``P_*`` constants (``P_SIZE`` columns; the arm law's row is
+``P_BLOCKS`` blocks of one column per joint). :class:`KernelController` is the
 readable single-vehicle view of a state-feedback law: its ``output``, ``derivative``,
 ``post_step`` and ``lyapunov`` call the same kernels with K = 1. A user's own law can
 instead subclass :class:`Controller` directly and implement ``output`` (and
@@ -39,8 +40,12 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
+from uam_pin.errors import InputError
 from uam_pin.types import (
     CMD_SIZE,
+    REF_SIZE,
+    STATE_SIZE,
+    TRUTH_SIZE,
     Command,
     Reference,
     Truth,
@@ -184,17 +189,52 @@ class ArmBatchLaw(NamedTuple):
 ACTIVE_ONE = np.ones(1, dtype=np.bool_)
 
 
+#: The K = 1 views of a KernelController. A subclass that overrides one of them in Python
+#: is not what its kernels compute, so ``uses_kernels()`` is False for it.
+_KERNEL_VIEWS = ("evaluate", "output", "derivative", "post_step", "lyapunov")
+
+
+class _Rows:
+    """One vehicle's batch rows (K = 1), allocated once per controller and reused."""
+
+    def __init__(self, n_xc: int, n_p: int):
+        self.XC, self.XCD = np.empty((1, n_xc)), np.empty((1, n_xc))
+        self.Y, self.REF = np.empty((1, STATE_SIZE)), np.empty((1, REF_SIZE))
+        self.TR, self.P = np.empty((1, TRUTH_SIZE)), np.empty((1, n_p))
+        self.CMD, self.V = np.empty((1, CMD_SIZE)), np.empty(1)
+
+
 class KernelController(Controller):
     """A state-feedback law whose one implementation is a :class:`BatchLaw`.
 
-    Subclasses set ``BATCH_LAW`` (their module's constant) and provide ``params()``
-    (their per-vehicle parameter row) and ``x0()``; ``output``, ``derivative``,
-    ``post_step`` and ``lyapunov`` below are the K = 1 view of those kernels, so
-    the engine and this object can never disagree.
+    Subclasses set ``BATCH_LAW`` (their module's constant) and provide
+    ``_build_params()`` (their per-vehicle parameter row, built once: ``params()``) and
+    ``x0()``; ``evaluate``, ``output``, ``derivative``, ``post_step`` and ``lyapunov``
+    below are the K = 1 view of those kernels, so the engine and this object can never
+    disagree. Instances are read-only after construction (the row is built once): build
+    a new one to change a gain.
+
+    **How the engine runs an instance** (DESIGN.md § Batch-first). Instances with equal
+    ``batch_key()`` share one batch:
+
+    - ``uses_kernels()`` is True for every law of the project: the engine stacks the
+      ``params()`` rows into the batch's ``P`` and calls ``BATCH_LAW``'s kernels.
+      It is False when a subclass overrides one of the K = 1 views in Python (tests do,
+      e.g. ``PrintedOuterLaws`` flips the sign of the printed eq. 4.14 on top of
+      ``derivative``): the kernels would skip that code, so such an instance must run
+      through its object view, vehicle by vehicle, like a plain :class:`Controller`.
+    - ``time_varying_params`` is False for almost every law: ``P`` is built once. A
+      class (or instance) sets it True when some columns of its row are functions of
+      time (IOABSC with an analytic ``attitude_reference``): the engine then writes
+      ``params_at(t)`` into that vehicle's row of ``P`` before every kernel call, as
+      the K = 1 views here do.
+    - ``needs_truth`` (oracles): the engine fills the truth rows ``TR``.
     """
 
     #: The law's kernels: the module constant ``BATCH_LAW`` of the law's module.
     BATCH_LAW: ClassVar[BatchLaw | None] = None
+    #: True where ``params_at(t)`` differs from ``params()`` (see the class docstring).
+    time_varying_params: bool = False
 
     def batch_law(self) -> BatchLaw:
         """The law's kernels (``BATCH_LAW``, the same object for every instance)."""
@@ -203,28 +243,71 @@ class KernelController(Controller):
         return self.BATCH_LAW
 
     @abc.abstractmethod
+    def _build_params(self) -> np.ndarray:
+        """This instance's parameter row (n_p,): gains and options, as the kernels read
+        them (booleans as 0.0 / 1.0, a bound that is off as inf)."""
+
     def params(self) -> np.ndarray:
-        """This instance's parameter row (n_p,) float64: gains and options, as the
-        kernels read them (booleans as 0.0 / 1.0)."""
+        """This instance's parameter row (n_p,) float64, read-only (built once); its
+        columns are the law module's ``P_*`` constants."""
+        row = self.__dict__.get("_params_row")
+        if row is None:
+            row = np.array(self._build_params(), dtype=float)
+            row.flags.writeable = False
+            self._params_row = row
+        return row
+
+    def params_at(self, t: float) -> np.ndarray:
+        """The parameter row at time t [s]: ``params()``, unless the class has
+        ``time_varying_params`` and writes functions of t into some columns."""
+        return self.params()
 
     def batch_key(self) -> tuple:
         """Instances with equal keys can share one batch (same kernels and sizes)."""
         return (type(self).__name__, len(self.x0()), len(self.params()))
 
-    def _rows(self, xc, y, r, truth):
-        xc = np.ascontiguousarray(xc, dtype=float).reshape(1, -1)
-        Y = state_row(y).reshape(1, -1)
-        REF = reference_row(r).reshape(1, -1)
-        TR = truth_row(truth).reshape(1, -1)
-        return xc, Y, REF, TR, self.params().reshape(1, -1)
+    def uses_kernels(self) -> bool:
+        """True unless the class overrides a K = 1 view in Python (class docstring)."""
+        cls = type(self)
+        return all(getattr(cls, name) is getattr(KernelController, name) for name in _KERNEL_VIEWS)
+
+    def _check_truth(self, truth) -> None:
+        """A law that reads the truth (``needs_truth``) refuses to run without it."""
+        if truth is None:
+            raise InputError(
+                f"{self.name} reads the truth channel (needs_truth = True): pass a Truth "
+                "(m, J, d_f, d_tau), as the simulator does"
+            )
+
+    def _rows(self, t, xc, y, r, truth) -> _Rows:
+        """The K = 1 batch rows of (t, xc, y, r, truth), written into this controller's
+        own buffers (reused by the next call: a caller copies what it keeps)."""
+        rows = self._k1()
+        if self.needs_truth:
+            self._check_truth(truth)
+        xc = np.asarray(xc, dtype=float)
+        if xc.shape != rows.XC.shape[1:]:
+            raise InputError(
+                f"{self.name}: xc must have shape ({rows.XC.shape[1]},), got {xc.shape}")
+        rows.XC[0] = xc
+        state_row(y, rows.Y[0])
+        reference_row(r, rows.REF[0])
+        truth_row(truth, rows.TR[0])
+        rows.P[0] = self.params_at(float(t)) if self.time_varying_params else self.params()
+        return rows
+
+    def _k1(self) -> _Rows:
+        rows = self.__dict__.get("_k1_rows")
+        if rows is None:
+            rows = self._k1_rows = _Rows(len(self.x0()), len(self.params()))
+        return rows
 
     def evaluate(self, t, xc, y, r, truth=None) -> tuple[np.ndarray, Command]:
         """(xc_dot (n_xc,), Command) of the law at one vehicle (K = 1)."""
-        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
-        CMD = np.empty((1, CMD_SIZE))
-        XCD = np.empty_like(XC)
-        self.batch_law().evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, ACTIVE_ONE)
-        return XCD[0], command_from_row(CMD[0])
+        k1 = self._rows(t, xc, y, r, truth)
+        self.batch_law().evaluate(float(t), k1.XC, k1.Y, k1.REF, k1.TR, k1.P, k1.CMD, k1.XCD,
+                                  ACTIVE_ONE)
+        return k1.XCD[0].copy(), command_from_row(k1.CMD[0])
 
     def output(self, t, xc, y, r, truth=None) -> Command:
         return self.evaluate(t, xc, y, r, truth)[1]
@@ -236,18 +319,19 @@ class KernelController(Controller):
         project = self.batch_law().project
         if project is None:
             return xc
+        P = self._k1().P
+        P[0] = self.params_at(float(t)) if self.time_varying_params else self.params()
         XC = np.array(xc, dtype=float).reshape(1, -1)
-        project(float(t), XC, self.params().reshape(1, -1), ACTIVE_ONE)
+        project(float(t), XC, P, ACTIVE_ONE)
         return XC[0]
 
     def lyapunov(self, t, xc, y, r, truth) -> float:
         kernel = self.batch_law().lyapunov
         if kernel is None:
             return super().lyapunov(t, xc, y, r, truth)
-        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
-        V = np.empty(1)
-        kernel(float(t), XC, Y, REF, TR, P, V, ACTIVE_ONE)
-        return float(V[0])
+        k1 = self._rows(t, xc, y, r, truth)
+        kernel(float(t), k1.XC, k1.Y, k1.REF, k1.TR, k1.P, k1.V, ACTIVE_ONE)
+        return float(k1.V[0])
 
 
 class ImageFeatureController(_DynamicalController, abc.ABC):

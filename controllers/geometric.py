@@ -452,6 +452,12 @@ class GeometricController(KernelController):
             raise ConfigError(f"geometric: gravity must be finite and > 0, got {gravity!r}")
         self.g = float(gravity)
         self.gains = resolve_gains(default_gains(self.m, self.J), gains, "geometric")
+
+    BATCH_LAW = BATCH_LAW
+
+    # --- KernelController interface ----------------------------------------------------
+    def _build_params(self) -> np.ndarray:
+        """The parameter row (P_SIZE,) (module docstring)."""
         row = np.empty(P_SIZE)
         row[P_M], row[P_G] = self.m, self.g
         row[P_J : P_J + 9] = self.J.reshape(9)
@@ -463,24 +469,16 @@ class GeometricController(KernelController):
             (P_E_X_MAX, "e_x_max"),
         ):
             row[col : col + 3] = np.broadcast_to(self.gains[key], (3,))
-        row[P_MODEL] = 1.0 if derivatives == "model" else 0.0
-        row[P_PROJECTION] = 1.0 if yaw == "projection" else 0.0
-        row.flags.writeable = False
-        self._params = row
-
-    BATCH_LAW = BATCH_LAW
-
-    # --- KernelController interface ----------------------------------------------------
-    def params(self) -> np.ndarray:
-        """The parameter row (P_SIZE,), read-only (module docstring)."""
-        return self._params
+        row[P_MODEL] = 1.0 if self.derivatives == "model" else 0.0
+        row[P_PROJECTION] = 1.0 if self.yaw == "projection" else 0.0
+        return row
 
     # --- every term of the law -------------------------------------------------------
     def compute(self, y: VehicleState, r: Reference) -> GeometricTerms:
         """Evaluate the law and return every intermediate term (see ``GeometricTerms``)."""
         cmd = np.empty(CMD_SIZE)
         (f, M, e_x, e_v, R_d, R_d_dot, Omega_d, Omega_dot_d, e_R, e_Om, Psi, A, A_dot,
-         A_ddot) = _law(state_row(y), reference_row(r), self._params, cmd)  # fmt: skip
+         A_ddot) = _law(state_row(y), reference_row(r), self.params(), cmd)  # fmt: skip
         vec = np.array
         return GeometricTerms(
             f=float(f), M=vec(M), e_x=vec(e_x), e_v=vec(e_v),

@@ -65,9 +65,9 @@ Guard a_hat > 0 (projection, ``projection=True``): the law a_hat_dot is set to z
 a_hat <= a_min and a_hat_dot < 0 (the standard parameter projection; it keeps
 V_2_dot <= -k1|z1|^2 - k2|z2|^2 as long as the true a >= a_min), and ``post_step`` clamps
 a_hat >= a_min against integration overshoot. Every step at which the projection is
-active is counted in the last entry of xc (``estimates()["projection_count"]``) and in
-the attribute ``projection_count``. Default a_min = 1/(10 m_nominal) (a mass estimate
-at most ten times the nominal). ``projection=False`` switches all projections off.
+active is counted in the last entry of xc (``estimates()["projection_count"]``). Default
+a_min = 1/(10 m_nominal) (a mass estimate at most ten times the nominal).
+``projection=False`` switches all projections off.
 
 Robustness for a real (saturating) vehicle, beyond the thesis. ``thesis_exact=True``
 switches all of it off (the laws above, exactly as derived); the defaults keep it on,
@@ -134,10 +134,11 @@ is a column of its ``params()`` row (layout: the ``P_*`` constants below; boolea
 one batch holds K different gain sets. The two differentiators have different state
 sizes; ``batch_key()`` separates them.
 
-The analytic ``attitude_reference`` option is a Python callable of t; the view writes
-its value at t into the columns ``P_ETA_D``.. of the row before each call (flag
-``P_ATT_REF``), so those columns are time-varying parameters: an engine that batches
-such an instance must refresh them (``params_at(t)``) at every evaluation.
+The analytic ``attitude_reference`` option is a Python callable of t; ``params_at(t)``
+writes its value at t into the columns ``P_ETA_D``.. of the row (flag ``P_ATT_REF``),
+so those columns are time-varying parameters: such an instance has
+``time_varying_params = True``, and the K = 1 view, like the engine
+(``controllers.base.KernelController``), refreshes them before every kernel call.
 
 eta is read from the state row (``uam_pin.types.STATE_ETA``), which does not check for
 gimbal lock: at theta = +-pi/2 the law gives non-finite values (a divergence the
@@ -171,7 +172,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from controllers.base import ACTIVE_ONE, BatchLaw, KernelController
+from controllers.base import BatchLaw, KernelController
 from controllers.bounds import project_box3, project_rate, saturation_energy3, smooth_saturation
 from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
@@ -199,7 +200,6 @@ from uam_pin.rotations import (
     wrap,
 )
 from uam_pin.types import (
-    CMD_SIZE,
     CMD_TAU,
     CMD_U,
     REF_A,
@@ -216,11 +216,9 @@ from uam_pin.types import (
     TRUTH_D_TAU,
     TRUTH_J,
     TRUTH_M,
-    Command,
     Reference,
     Truth,
     VehicleState,
-    command_from_row,
 )
 
 __all__ = ["IOABSC", "BATCH_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "GRAVITY",
@@ -579,7 +577,11 @@ BATCH_LAW = BatchLaw(evaluate=evaluate, project=project, lyapunov=lyapunov)
 class IOABSC(KernelController):
     """Inner-outer loop adaptive backstepping of Ch. 4 (see the module docstring).
 
-    The K = 1 view of :data:`BATCH_LAW`. Instances are read-only after construction
+    The K = 1 view of :data:`BATCH_LAW` (``controllers.base.KernelController``); its
+    ``lyapunov`` is V_2 + V_omega,2: each part is proven non-increasing under its own
+    loop's assumption (perfect inner loop / exact attitude-reference derivatives), not the
+    sum. With ``attitude_reference`` the instance has ``time_varying_params`` (the eta_d
+    columns, ``params_at``). Instances are read-only after construction
     (the parameter row is built once); build a new one to change a gain.
 
     Args:
@@ -710,8 +712,8 @@ class IOABSC(KernelController):
         self._filt = slice(XC_FILTER, XC_FILTER + self.filter.n_states)
         self._pc = XC_FILTER + self.filter.n_states
         self.n_xc = self._pc + 1
-        self.projection_count = 0
-        self._params = self._build_params()
+        #: the analytic attitude reference makes the eta_d columns functions of t
+        self.time_varying_params = self.attitude_reference is not None
 
     # ------------------------------------------------------------ parameter row
     def _build_params(self) -> np.ndarray:
@@ -744,16 +746,13 @@ class IOABSC(KernelController):
         p[P_ATT_REF] = float(self.attitude_reference is not None)
         return p
 
-    def params(self) -> np.ndarray:
-        """The parameter row (P_SIZE,) (layout: the ``P_*`` constants, ``PARAM_NAMES``);
-        with ``attitude_reference`` its eta_d columns are NaN: see ``params_at``."""
-        return self._params.copy()
-
     def params_at(self, t: float) -> np.ndarray:
-        """The parameter row at time t: ``params()`` with the analytic attitude reference
-        (eta_d, eta_d_dot, eta_d_ddot)(t) in its columns, if the option is set."""
-        p = self._params.copy()
+        """The parameter row at time t: ``params()`` (whose eta_d columns are NaN) with the
+        analytic attitude reference (eta_d, eta_d_dot, eta_d_ddot)(t) in its columns, if
+        the option is set (``time_varying_params``)."""
+        p = self.params()
         if self.attitude_reference is not None:
+            p = p.copy()
             eta_d, eta_d_dot, eta_d_ddot = self.attitude_reference(t)
             p[P_ETA_D : P_ETA_D + 3] = eta_d
             p[P_ETA_D_DOT : P_ETA_D_DOT + 3] = eta_d_dot
@@ -762,10 +761,6 @@ class IOABSC(KernelController):
 
     def batch_key(self) -> tuple:
         return (*super().batch_key(), self.differentiator, self.attitude_reference is not None)
-
-    def _rows_at(self, t, xc, y, r, truth):
-        XC, Y, REF, TR, _ = self._rows(xc, y, r, truth)
-        return XC, Y, REF, TR, self.params_at(float(t)).reshape(1, -1)
 
     # ------------------------------------------------------------------ state
     def x0(self) -> np.ndarray:
@@ -785,8 +780,8 @@ class IOABSC(KernelController):
         acceleration outputs with gains 3 w and 3 w^2 (peaking).
         """
         xc = self.x0()
-        XC, Y, REF, _, P = self._rows_at(t, xc, y, r, None)
-        phi_d, theta_d = _outer(XC[0], Y[0], REF[0], P[0])[6:8]
+        k1 = self._rows(t, xc, y, r, None)
+        phi_d, theta_d = _outer(k1.XC[0], k1.Y[0], k1.REF[0], k1.P[0])[6:8]
         xc[self._filt] = self.filter.x0(np.array([phi_d, theta_d]))
         return xc
 
@@ -821,47 +816,20 @@ class IOABSC(KernelController):
         }
 
     # --------------------------------------------------------------- interface
-    def evaluate(self, t, xc, y, r, truth=None) -> tuple[np.ndarray, Command]:
-        """(xc_dot (n_xc,), Command): thrust u = |F| [N] (eq. 4.4), torque tau (eq. 4.41)
-        [N m] FRD, and the adaptive laws 4.14, 4.43 (corrected) and the differentiator ODE."""
-        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
-        CMD = np.empty((1, CMD_SIZE))
-        XCD = np.empty_like(XC)
-        evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, ACTIVE_ONE)
-        return XCD[0], command_from_row(CMD[0])
-
     def force_command(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference) -> np.ndarray:
         """The outer-loop force F = u R e3 of eq. 4.16 [N], NED (for a perfect inner loop)."""
-        XC, Y, REF, _, P = self._rows_at(t, xc, y, r, None)
-        return np.array(_outer(XC[0], Y[0], REF[0], P[0])[2])
-
-    def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
-        """Projection: clamp a_hat to [a_min, a_max] and d_f_hat, d_tau_hat to their boxes
-        after the step; counts the steps at which a bound was reached (last entry of xc
-        and the attribute ``projection_count``)."""
-        out = super().post_step(t, xc)
-        if out[self._pc] != xc[self._pc]:
-            self.projection_count += 1
-        return out
+        k1 = self._rows(t, xc, y, r, None)
+        return np.array(_outer(k1.XC[0], k1.Y[0], k1.REF[0], k1.P[0])[2])
 
     # --------------------------------------------------------------- Lyapunov
     def lyapunov_outer(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
                        truth: Truth) -> float:
         """V_2 of eq. 4.11 with the true a and d_f."""
-        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
-        return float(_lyapunov_outer(XC[0], Y[0], REF[0], TR[0], P[0]))
+        k1 = self._rows(t, xc, y, r, truth)
+        return float(_lyapunov_outer(k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0], k1.P[0]))
 
     def lyapunov_inner(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
                        truth: Truth) -> float:
         """V_omega,2 of eq. 4.39 (with Upsilon^-1, see errata) with the true J and d_tau."""
-        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
-        return float(_lyapunov_inner(XC[0], Y[0], REF[0], TR[0], P[0]))
-
-    def lyapunov(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
-                 truth: Truth) -> float:
-        """V_2 + V_omega,2. Each part is proven non-increasing under its own loop's
-        assumption (perfect inner loop / exact attitude-reference derivatives), not the sum."""
-        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
-        V = np.empty(1)
-        lyapunov(float(t), XC, Y, REF, TR, P, V, ACTIVE_ONE)
-        return float(V[0])
+        k1 = self._rows(t, xc, y, r, truth)
+        return float(_lyapunov_inner(k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0], k1.P[0]))

@@ -224,7 +224,7 @@ class KnownModelController(KernelController):
         self.projection = bool(projection)
         self.u_min = 0.05 * m_nominal * GRAVITY if u_min is None else float(u_min)
 
-    def params(self) -> np.ndarray:
+    def _build_params(self) -> np.ndarray:
         """The parameter row: the ``P_*`` head, then the design's columns (module docstring)."""
         g = self.gains
         return np.concatenate((
@@ -242,29 +242,19 @@ class KnownModelController(KernelController):
         xc[0] = self.m_nominal * GRAVITY
         return xc
 
-    def _check_truth(self, truth) -> None:
-        """Subclasses that read the truth raise InputError here when it is missing."""
-
-    def evaluate(self, t, xc, y, r, truth=None):
-        if self.needs_truth:
-            self._check_truth(truth)
-        return super().evaluate(t, xc, y, r, truth)
-
     def terms(self, t, xc, y, r, truth=None):
         """(KnownModelTerms, model, xc_dot) at (t, xc, y, r, truth): the law's own terms."""
-        if self.needs_truth:
-            self._check_truth(truth)
-        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
-        cmd, xcd = np.empty(4), np.empty(XC.shape[1])
-        tm = self._law_kernel(float(t), XC[0], Y[0], REF[0], TR[0], P[0], cmd, xcd)
-        return KnownModelTerms.of(tm), self._model_of(XC[0], TR[0], P[0]), xcd
+        k1 = self._rows(t, xc, y, r, truth)
+        cmd, xcd = np.empty(4), np.empty(k1.XC.shape[1])
+        tm = self._law_kernel(float(t), k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0], k1.P[0], cmd, xcd)
+        return KnownModelTerms.of(tm), self._model_of(k1.XC[0], k1.TR[0], k1.P[0]), xcd
 
     def model(self, t, xc, y, r, truth):
         """(a_c [1/kg], J_c (3, 3), d_f_c (3,), d_tau_c (3,)): the model the law uses."""
         if self.needs_truth:
             self._check_truth(truth)
         XC = np.ascontiguousarray(xc, dtype=float)
-        return self._model_of(XC, truth_row(truth), self.params())
+        return self._model_of(XC, truth_row(truth), self.params().copy())
 
     def _model_of(self, xc, tr, p):
         a_c, J_c, d_f_c, d_tau_c = self._model_kernel(xc, tr, p)

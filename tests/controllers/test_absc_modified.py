@@ -170,7 +170,6 @@ def test_printed_k_bar_breaks_the_identity():
     k_true = c.k_bar
     c.k_bar = (g["k1"] * g["k2"] + g["k2"] * g["k3"] + g["k3"] * g["k1"] + 2
                + g["k_df"] * (1 + (g["k1"] + g["k2"]) ** 2) ** 2)
-    c._cache_key = None
     dV_bad, w_dot_bad = _directional_dV(V4b, c, t, xc, y, ref, TRUTH)
     bad = c.lyapunov_terms(t, xc, y, ref(t), TRUTH, omega_dot=w_dot_bad)["V_4b_dot"]
     assert dV == pytest.approx(good, rel=1e-5, abs=1e-7)

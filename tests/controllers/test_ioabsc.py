@@ -209,12 +209,12 @@ def test_projection_keeps_a_hat_above_a_min(projection):
     count = out["estimates"]["projection_count"]
     if projection:
         assert a_hat.min() >= a_min - 1e-15
-        assert count[-1] > 0 and ctl.projection_count == count[-1]
+        assert count[-1] > 0  # the steps at which a bound was reached, counted in xc
         assert np.max(np.diff(out["V"])) <= 1e-8 * out["V"][0]
         assert out["u"].max() < 100.0
     else:
         assert a_hat.min() < 0.0
-        assert count[-1] == 0 and ctl.projection_count == 0
+        assert count[-1] == 0
 
 
 # ------------------------------------------------------------ cascade error floor
