@@ -401,8 +401,6 @@ class ABSCModified(AdaptiveBackstepping):
                 f"got {z_psi_max!r}"
             )
         self.z_psi_max = float(z_psi_max)
-        #: the bound as the kernels read it: off (gain 0) is inf (controllers.bounds)
-        self._z_psi_bound = self.z_psi_max if self.z_psi_max > 0.0 else math.inf
         self.gains = resolve_gains(DEFAULT_GAINS, gains, self.name)
         self._init_adaptive(
             m_nominal, J_nominal, mass_factor0=mass_factor0, inertia_factor0=inertia_factor0,
@@ -416,7 +414,8 @@ class ABSCModified(AdaptiveBackstepping):
 
     def _variant_params(self) -> list[float]:
         g = self.gains
-        return [g["k_omega"], g["k_psi2"], self._z_psi_bound, self.omega_d_max]
+        z_psi_bound = self.z_psi_max if self.z_psi_max > 0.0 else math.inf  # off (0) is inf
+        return [g["k_omega"], g["k_psi2"], z_psi_bound, self.omega_d_max]
 
     # ------------------------------------------------------------------ state
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
@@ -430,18 +429,6 @@ class ABSCModified(AdaptiveBackstepping):
         return _Terms(bc.PositionTerms.of(tm), np.array(tm[6]), float(tm[8]), float(tm[9]),
                       np.array(tm[10]), np.array(tm[11]), np.array(tm[12]), np.array(tm[13]),
                       cmd[1:4].copy(), xcd)
-
-    def _yaw_error(self, z: float) -> float:
-        """s_psi = c tanh(z / c) with c = z_psi_max (z itself when off)."""
-        return float(smooth_saturation(float(z), self._z_psi_bound)[0])
-
-    def _yaw_slope(self, z: float) -> float:
-        """ds_psi/dz = 1 - tanh(z / c)^2 (1 when off)."""
-        return float(smooth_saturation(float(z), self._z_psi_bound)[1])
-
-    def _yaw_energy(self, z: float) -> float:
-        """The yaw term of V_4b: z^2 / 2, or c^2 log cosh(z / c) (gradient s_psi) when on."""
-        return float(saturation_energy(float(z), self._z_psi_bound))
 
     # ------------------------------------------------------------------ Lyapunov
     def lyapunov_terms(

@@ -221,7 +221,8 @@ from uam_pin.types import (
     VehicleState,
 )
 
-__all__ = ["IOABSC", "BATCH_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "GRAVITY",
+__all__ = ["IOABSC", "BATCH_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "thrust_attitude",
+           "GRAVITY",
            "P_SIZE", "PARAM_NAMES"]
 
 #: Gravitational acceleration [m/s^2] (= uam_pin.model.GRAVITY).
@@ -291,8 +292,9 @@ _DIFF_LOWPASS, _DIFF_OBSERVER = 0.0, 1.0
 
 # ---------------------------------------------------------------- scalar pieces
 @njit(cache=True)
-def _thrust_attitude(F0, F1, F2, psi):
-    """Eq. 4.4 on scalars: (u, phi_d, theta_d) realizing F = u R e3 at yaw psi."""
+def thrust_attitude(F0, F1, F2, psi):
+    """Eq. 4.4 on scalars (the compiled kernel of :func:`force_to_thrust_attitude`):
+    (u, phi_d, theta_d) realizing F = u R e3 at yaw psi."""
     u = math.sqrt(F0 * F0 + F1 * F1 + F2 * F2)
     if u <= 1e-12:
         return 0.0, 0.0, 0.0
@@ -311,7 +313,7 @@ def force_to_thrust_attitude(F: np.ndarray, psi: float) -> tuple[float, float, f
     Returns:
         (u, phi_d, theta_d). ``theta_d = atan2(.., F3)`` equals the printed arctan for F3 > 0.
     """
-    u, phi, theta = _thrust_attitude(float(F[0]), float(F[1]), float(F[2]), float(psi))
+    u, phi, theta = thrust_attitude(float(F[0]), float(F[1]), float(F[2]), float(psi))
     return float(u), float(phi), float(theta)
 
 
@@ -365,7 +367,7 @@ def _outer(xc, y, ref, p):
     a_hat_dot = project_rate(a_hat, a_hat_dot, p[P_A_MIN], p[P_A_MAX], proj)[0]
     d_f_hat_dot = project_box3(vec3(xc, XC_D_F), d_f_hat_dot, p[P_D_F_MAX], proj)[0]
     psi = ref[REF_PSI] if p[P_YAW_DESIRED] != 0.0 else y[STATE_ETA + 2]
-    u, phi_d, theta_d = _thrust_attitude(F0, F1, F2, psi)  # eq. 4.4
+    u, phi_d, theta_d = thrust_attitude(F0, F1, F2, psi)  # eq. 4.4
     return z1, z2, F, a_hat_dot, d_f_hat_dot, u, phi_d, theta_d
 
 

@@ -18,6 +18,7 @@ import pytest
 from random_reference import random_reference as _ref_at
 
 from controllers.absc_modified import ABSCModified
+from controllers.bounds import smooth_saturation
 from controllers.regressors import Jv_from_J
 from sim.plants.nominal import simulate_nominal
 from sim.references.vehicle import Figure8
@@ -133,7 +134,7 @@ def test_saturated_yaw_error_identity(seed):
     z_psi = float(np.angle(np.exp(1j * (y.eta[2] - ref(t).psi))))
     c = ABSCModified(M, J_NOM, gains={"z_psi_max": 0.5 * abs(z_psi)})  # |z_psi| / c = 2
     xc = _rand_xc(c, rng)
-    assert c._yaw_slope(z_psi) < 0.1  # the saturation is active here
+    assert smooth_saturation(z_psi, c.z_psi_max)[1] < 0.1  # the saturation is active here
 
     def V4b(tt, xx, yy, rr):
         return c.lyapunov_terms(tt, xx, yy, rr, TRUTH)["V_4b"]

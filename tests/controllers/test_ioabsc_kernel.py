@@ -31,6 +31,7 @@ from controllers.ioabsc import (
     P_Z1_MAX,
     PARAM_NAMES,
     force_to_thrust_attitude,
+    thrust_attitude,
 )
 from controllers.observer_differentiator import ObserverDifferentiator, observer_derivative
 from uam_pin.types import (
@@ -156,13 +157,14 @@ def test_scalar_kernels_compiled_equal_py_func():
     rng = np.random.default_rng(5)
     for _ in range(500):
         args = tuple(float(v) for v in rng.normal(size=7))
-        assert observer_derivative(*args) == observer_derivative.py_func(*args)
-    from controllers.ioabsc import _thrust_attitude
+        assert observer_derivative(*args) == getattr(observer_derivative, "py_func",
+                                                     observer_derivative)(*args)
+    py = getattr(thrust_attitude, "py_func", thrust_attitude)
     for _ in range(500):
         args = (*rng.normal(size=3) * 10.0, rng.uniform(-3.2, 3.2))
-        assert _thrust_attitude(*args) == _thrust_attitude.py_func(*args)
+        assert thrust_attitude(*args) == py(*args)
     F = np.array([1.0, -2.0, 15.0])
-    assert force_to_thrust_attitude(F, 0.3) == _thrust_attitude.py_func(*F, 0.3)
+    assert force_to_thrust_attitude(F, 0.3) == py(*F, 0.3)
 
 
 @pytest.mark.parametrize("differentiator", ["lowpass", "observer"])
