@@ -56,6 +56,7 @@ import numpy as np
 
 from controllers.bounds import project_rate
 from uam_pin.jit import njit
+from uam_pin.model import GRAVITY  # [m/s^2], the plant's
 from uam_pin.rotations import (
     W_inv_row3,
     W_inv_row3_dot,
@@ -98,8 +99,6 @@ __all__ = [
     "inertia_box",
 ]
 
-#: Gravitational acceleration [m/s^2] (uam_pin.model.GRAVITY).
-GRAVITY = 9.81
 E3 = np.array([0.0, 0.0, 1.0])
 #: P = I - e3 e3^T, the projection on the body x-y plane.
 P12 = np.diag([1.0, 1.0, 0.0])

@@ -98,6 +98,7 @@ from controllers.bounds import smooth_saturation
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
+from uam_pin.model import GRAVITY  # [m/s^2], the plant's
 from uam_pin.rotations import add3, cross3, div3, dot3, mat_vec, neg3, scale3, sub3, vec3
 from uam_pin.types import (
     CMD_SIZE,
@@ -141,8 +142,6 @@ __all__ = [
     "BATCH_LAW",
 ]
 
-#: Gravitational acceleration [m/s^2] (same as uam_pin.model.GRAVITY).
-GRAVITY = 9.81
 
 #: Norms below this are floored so the law stays finite at its singularities [-].
 _EPS = 1e-9

@@ -187,6 +187,7 @@ from controllers.regressors import (
 )
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
+from uam_pin.model import GRAVITY  # [m/s^2], the plant's
 from uam_pin.rotations import (
     W_dot_times,
     W_inv_T_times,
@@ -225,8 +226,6 @@ __all__ = ["IOABSC", "BATCH_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "
            "GRAVITY",
            "P_SIZE", "PARAM_NAMES"]
 
-#: Gravitational acceleration [m/s^2] (= uam_pin.model.GRAVITY).
-GRAVITY = 9.81
 _INF = math.inf
 
 #: Table 4.3.
