@@ -57,7 +57,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.base import ACTIVE_ONE, ArmBatchLaw
+from controllers.base import ACTIVE_ONE, ArmBatchLaw, KernelView
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
@@ -151,7 +151,7 @@ def arm_reference_row(alpha_ref, out: np.ndarray | None = None) -> np.ndarray:
     return out
 
 
-class ArmPID:
+class ArmPID(KernelView):
     """Independent joint PID tracking alpha_d(t), with the error integral as state.
 
     The single-arm view (K = 1) of the batch kernels :data:`BATCH_LAW`.
@@ -215,18 +215,13 @@ class ArmPID:
         self.inertia_ff = g["inertia_ff"]
         #: (n_arm,) bound on |xc| [rad s], ``inf`` where there is none.
         self.integral_limit = np.full(n, np.inf) if integral_limit is None else g["integral_limit"]
-        row = np.concatenate([self.kp, self.ki, self.kd, self.inertia_ff, self.integral_limit])
-        row.flags.writeable = False
-        self._params = row
 
     # --- batch interface ----------------------------------------------------------------
-    def batch_law(self) -> ArmBatchLaw:
-        """The law's kernels (the same object for every instance)."""
-        return BATCH_LAW
+    BATCH_LAW = BATCH_LAW
 
-    def params(self) -> np.ndarray:
-        """The parameter row (P_BLOCKS n_arm,), read-only (module docstring)."""
-        return self._params
+    def _build_params(self) -> np.ndarray:
+        """The parameter row (P_BLOCKS n_arm,) (module docstring)."""
+        return np.concatenate([self.kp, self.ki, self.kd, self.inertia_ff, self.integral_limit])
 
     # --- controller interface (K = 1) ----------------------------------------------------
     def x0(self) -> np.ndarray:
@@ -244,7 +239,7 @@ class ArmPID:
         AREF = arm_reference_row(ref).reshape(1, -1)
         TAU, XAD = np.empty_like(XA), np.empty_like(XA)
         BATCH_LAW.evaluate(
-            float(t), XA, ALPHA, ALPHA_DOT, AREF, self._params.reshape(1, -1), TAU, XAD, ACTIVE_ONE
+            float(t), XA, ALPHA, ALPHA_DOT, AREF, self.params().reshape(1, -1), TAU, XAD, ACTIVE_ONE
         )
         return XAD[0], TAU[0]
 
@@ -267,7 +262,7 @@ class ArmPID:
         if XA.shape != (self.n_arm,):
             raise ConfigError(f"arm_pid: xc must have shape ({self.n_arm},), got {XA.shape}")
         XA = XA.reshape(1, -1)
-        BATCH_LAW.project(float(t), XA, self._params.reshape(1, -1), ACTIVE_ONE)
+        BATCH_LAW.project(float(t), XA, self.params().reshape(1, -1), ACTIVE_ONE)
         return XA[0]
 
     # --- helpers ------------------------------------------------------------------

@@ -63,6 +63,7 @@ __all__ = [
     "BatchLaw",
     "ImageFeatureBatchLaw",
     "ArmBatchLaw",
+    "KernelView",
     "ACTIVE_ONE",
 ]
 
@@ -189,54 +190,20 @@ class ArmBatchLaw(NamedTuple):
 ACTIVE_ONE = np.ones(1, dtype=np.bool_)
 
 
-#: The K = 1 views of a KernelController. A subclass that overrides one of them in Python
-#: is not what its kernels compute, so ``uses_kernels()`` is False for it.
-_KERNEL_VIEWS = ("evaluate", "output", "derivative", "post_step", "lyapunov")
+class KernelView(abc.ABC):
+    """What every object view of a compiled law has (state feedback, image features, arm).
 
-
-class _Rows:
-    """One vehicle's batch rows (K = 1), allocated once per controller and reused."""
-
-    def __init__(self, n_xc: int, n_p: int):
-        self.XC, self.XCD = np.empty((1, n_xc)), np.empty((1, n_xc))
-        self.Y, self.REF = np.empty((1, STATE_SIZE)), np.empty((1, REF_SIZE))
-        self.TR, self.P = np.empty((1, TRUTH_SIZE)), np.empty((1, n_p))
-        self.CMD, self.V = np.empty((1, CMD_SIZE)), np.empty(1)
-
-
-class KernelController(Controller):
-    """A state-feedback law whose one implementation is a :class:`BatchLaw`.
-
-    Subclasses set ``BATCH_LAW`` (their module's constant) and provide
-    ``_build_params()`` (their per-vehicle parameter row, built once: ``params()``) and
-    ``x0()``; ``evaluate``, ``output``, ``derivative``, ``post_step`` and ``lyapunov``
-    below are the K = 1 view of those kernels, so the engine and this object can never
-    disagree. Instances are read-only after construction (the row is built once): build
-    a new one to change a gain.
-
-    **How the engine runs an instance** (DESIGN.md § Batch-first). Instances with equal
-    ``batch_key()`` share one batch:
-
-    - ``uses_kernels()`` is True for every law of the project: the engine stacks the
-      ``params()`` rows into the batch's ``P`` and calls ``BATCH_LAW``'s kernels.
-      It is False when a subclass overrides one of the K = 1 views in Python (tests do,
-      e.g. ``PrintedOuterLaws`` flips the sign of the printed eq. 4.14 on top of
-      ``derivative``): the kernels would skip that code, so such an instance must run
-      through its object view, vehicle by vehicle, like a plain :class:`Controller`.
-    - ``time_varying_params`` is False for almost every law: ``P`` is built once. A
-      class (or instance) sets it True when some columns of its row are functions of
-      time (IOABSC with an analytic ``attitude_reference``): the engine then writes
-      ``params_at(t)`` into that vehicle's row of ``P`` before every kernel call, as
-      the K = 1 views here do.
-    - ``needs_truth`` (oracles): the engine fills the truth rows ``TR``.
+    ``BATCH_LAW``, the law module's kernels (``batch_law()`` returns it), and one
+    parameter row per instance, ``params()``, built once by ``_build_params()`` and
+    read-only: instances are read-only after construction, build a new one to change a
+    gain. :class:`KernelController` (state feedback), ``controllers.ibvs.IbvsController``
+    and ``controllers.arm_pid.ArmPID`` are such views.
     """
 
     #: The law's kernels: the module constant ``BATCH_LAW`` of the law's module.
-    BATCH_LAW: ClassVar[BatchLaw | None] = None
-    #: True where ``params_at(t)`` differs from ``params()`` (see the class docstring).
-    time_varying_params: bool = False
+    BATCH_LAW: ClassVar[BatchLaw | ImageFeatureBatchLaw | ArmBatchLaw | None] = None
 
-    def batch_law(self) -> BatchLaw:
+    def batch_law(self):
         """The law's kernels (``BATCH_LAW``, the same object for every instance)."""
         if self.BATCH_LAW is None:
             raise TypeError(f"{type(self).__name__} sets no BATCH_LAW (its module's kernels)")
@@ -256,6 +223,51 @@ class KernelController(Controller):
             row.flags.writeable = False
             self._params_row = row
         return row
+
+
+#: The K = 1 views of a KernelController. A subclass that overrides one of them in Python
+#: is not what its kernels compute, so ``uses_kernels()`` is False for it.
+_KERNEL_VIEWS = ("evaluate", "output", "derivative", "post_step", "lyapunov")
+
+
+class _Rows:
+    """One vehicle's batch rows (K = 1), allocated once per controller and reused."""
+
+    def __init__(self, n_xc: int, n_p: int):
+        self.XC, self.XCD = np.empty((1, n_xc)), np.empty((1, n_xc))
+        self.Y, self.REF = np.empty((1, STATE_SIZE)), np.empty((1, REF_SIZE))
+        self.TR, self.P = np.empty((1, TRUTH_SIZE)), np.empty((1, n_p))
+        self.CMD, self.V = np.empty((1, CMD_SIZE)), np.empty(1)
+
+
+class KernelController(KernelView, Controller):
+    """A state-feedback law whose one implementation is a :class:`BatchLaw`.
+
+    Subclasses set ``BATCH_LAW`` (their module's constant) and provide
+    ``_build_params()`` (their per-vehicle parameter row, :class:`KernelView`) and
+    ``x0()``; ``evaluate``, ``output``, ``derivative``, ``post_step`` and ``lyapunov``
+    below are the K = 1 view of those kernels, so the engine and this object can never
+    disagree.
+
+    **How the engine runs an instance** (DESIGN.md § Batch-first). Instances with equal
+    ``batch_key()`` share one batch:
+
+    - ``uses_kernels()`` is True for every law of the project: the engine stacks the
+      ``params()`` rows into the batch's ``P`` and calls ``BATCH_LAW``'s kernels.
+      It is False when a subclass overrides one of the K = 1 views in Python (tests do,
+      e.g. ``PrintedOuterLaws`` flips the sign of the printed eq. 4.14 on top of
+      ``derivative``): the kernels would skip that code, so such an instance must run
+      through its object view, vehicle by vehicle, like a plain :class:`Controller`.
+    - ``time_varying_params`` is False for almost every law: ``P`` is built once. A
+      class (or instance) sets it True when some columns of its row are functions of
+      time (IOABSC with an analytic ``attitude_reference``): the engine then writes
+      ``params_at(t)`` into that vehicle's row of ``P`` before every kernel call, as
+      the K = 1 views here do.
+    - ``needs_truth`` (oracles): the engine fills the truth rows ``TR``.
+    """
+
+    #: True where ``params_at(t)`` differs from ``params()`` (see the class docstring).
+    time_varying_params: bool = False
 
     def params_at(self, t: float) -> np.ndarray:
         """The parameter row at time t [s]: ``params()``, unless the class has

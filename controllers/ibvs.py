@@ -50,7 +50,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from controllers.base import ACTIVE_ONE, ImageFeatureBatchLaw, ImageFeatureController
+from controllers.base import ACTIVE_ONE, ImageFeatureBatchLaw, ImageFeatureController, KernelView
 from controllers.gains import resolve_gains
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
@@ -359,7 +359,7 @@ def inner_loop_poles(gains: dict, J_diag) -> dict[str, np.ndarray]:
     return out
 
 
-class IbvsController(ImageFeatureController):
+class IbvsController(KernelView, ImageFeatureController):
     """Inner-outer IBVS line-following controller of Ch. 3.
 
     Args:
@@ -405,22 +405,18 @@ class IbvsController(ImageFeatureController):
                     msgs += [m for m in gain_condition_violations(self.gains, **kw) if "b_" in m]
         for m in dict.fromkeys(msgs):
             warnings.warn(f"ibvs gains violate Theorem 3.2.1: {m}", IbvsGainWarning, stacklevel=2)
+
+    # ------------------------------------------------------------------ batch
+    BATCH_LAW = BATCH_LAW
+
+    def _build_params(self) -> np.ndarray:
+        """The parameter row (P_SIZE,) (module docstring)."""
         row = np.empty(P_SIZE)
         row[P_GAINS : P_GAINS + len(DEFAULT_GAINS)] = [
             float(self.gains[k]) for k in DEFAULT_GAINS
         ]
         row[P_ANGLE_LIMIT] = self.angle_limit
-        row.flags.writeable = False
-        self._params = row
-
-    # ------------------------------------------------------------------ batch
-    def batch_law(self) -> ImageFeatureBatchLaw:
-        """The law's kernels (the same object for every instance)."""
-        return BATCH_LAW
-
-    def params(self) -> np.ndarray:
-        """The parameter row (P_SIZE,), read-only (module docstring)."""
-        return self._params
+        return row
 
     # ------------------------------------------------------------------ state
     def x0(self, y0: IbvsMeasurement | None = None) -> np.ndarray:
@@ -473,5 +469,5 @@ class IbvsController(ImageFeatureController):
         REF = np.array([[float(r.theta)]])
         CMD = np.empty((1, IBVS_CMD_SIZE))
         XCD = np.empty_like(XC)
-        BATCH_LAW.evaluate(float(t), XC, Y, REF, self._params.reshape(1, -1), CMD, XCD, ACTIVE_ONE)
+        BATCH_LAW.evaluate(float(t), XC, Y, REF, self.params().reshape(1, -1), CMD, XCD, ACTIVE_ONE)
         return XCD[0], ibvs_command_from_row(CMD[0])

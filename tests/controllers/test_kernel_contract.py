@@ -14,7 +14,7 @@ import pytest
 
 from controllers import CONTROLLERS, IMAGE_CONTROLLERS, make_controller
 from controllers.arm_pid import ArmPID
-from controllers.base import ArmBatchLaw, BatchLaw, ImageFeatureBatchLaw
+from controllers.base import ArmBatchLaw, BatchLaw, ImageFeatureBatchLaw, KernelView
 from controllers.ibvs import IbvsController
 
 M, J = 1.8, np.diag([0.03, 0.031, 0.05])
@@ -41,6 +41,9 @@ def test_image_feature_and_arm_laws_expose_batch_law_and_p_columns():
     pid = ArmPID(3)
     assert isinstance(arm.BATCH_LAW, ArmBatchLaw) and pid.batch_law() is arm.BATCH_LAW
     assert pid.params().shape == (arm.P_BLOCKS * 3,)
+    for view in (c, pid):  # the one KernelView: a row built once, read-only
+        assert isinstance(view, KernelView)
+        assert view.params() is view.params() and not view.params().flags.writeable
 
 
 def _state_ref(rng):
