@@ -60,6 +60,7 @@ from uam_pin.model import GRAVITY  # [m/s^2], the plant's
 from uam_pin.rotations import (
     W_inv_row3,
     W_inv_row3_dot,
+    W_inv_times,
     cross3,
     dot3,
     euler_trig,
@@ -286,10 +287,7 @@ def yaw_row_dot(phi, theta, omega):
     """d/dt m(eta) along eta_dot = W^-1 omega, 3-tuple (the e3^T d(W^-1)/dt of eq. 5.74;
     ``uam_pin.rotations.W_inv_row3_dot``)."""
     w = euler_trig(phi, theta)
-    cf, sf, ct, st = w[0], w[1], w[2], w[3]
-    phi_dot = omega[0] + (sf * omega[1] + cf * omega[2]) * st / ct
-    theta_dot = cf * omega[1] - sf * omega[2]
-    return W_inv_row3_dot(w, (phi_dot, theta_dot))
+    return W_inv_row3_dot(w, W_inv_times(w, omega))
 
 
 @njit(cache=True)

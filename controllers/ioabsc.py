@@ -196,6 +196,7 @@ from uam_pin.rotations import (
     dot3,
     euler_trig,
     mat_t_vec,
+    scale3,
     sub3,
     vec3,
     wrap,
@@ -441,9 +442,7 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
              eta_d_ddot[2] + kk * ds[2] * s[2])
         Wi_z = W_inv_times(w, z)
         q = (ds[0] * Wi_z[0], ds[1] * Wi_z[1], ds[2] * Wi_z[2])  # D_eta W^-1 z_omega
-        cf, sf, ct, st = w[0], w[1], w[2], w[3]  # k_eta W q, k_eta in W's entries
-        damp = (k_eta * q[0] - k_eta * st * q[2], k_eta * cf * q[1] + k_eta * (sf * ct) * q[2],
-                k_eta * -sf * q[1] + k_eta * (cf * ct) * q[2])
+        damp = scale3(k_eta, W_times(w, q))  # k_eta W D_eta W^-1 z_omega
     W_x = W_times(w, x)
     b0 = Wd_sigma[0] + W_x[0] - damp[0]  # omega_bar_d, eq. 4.35
     b1 = Wd_sigma[1] + W_x[1] - damp[1]
