@@ -58,3 +58,17 @@ def test_compiled_equals_python_bitwise():
         for fn, args in ((smooth_saturation, (z, c)), (saturation_energy, (z, c)),
                          (saturation_energy3, (z3, c))):
             assert fn(*args) == getattr(fn, "py_func", fn)(*args), fn
+
+
+def test_projection_zeroes_only_an_outward_rate_at_a_bound():
+    from controllers.bounds import project_box3, project_rate
+
+    assert project_rate(1.0, -2.0, 1.0, 3.0, True) == (0.0, True)  # at the floor, outwards
+    assert project_rate(1.0, 2.0, 1.0, 3.0, True) == (2.0, False)  # inwards
+    assert project_rate(3.5, 0.1, 1.0, 3.0, True) == (0.0, True)  # beyond the ceiling
+    assert project_rate(1.0, -2.0, 1.0, 3.0, False) == (-2.0, False)  # projection off
+    assert project_rate(1e300, 1.0, -math.inf, math.inf, True) == (1.0, False)  # bound off
+    rates, acted = project_box3((0.5, -0.5, 0.1), (1.0, -1.0, 1.0), 0.5, True)
+    assert rates == (0.0, 0.0, 1.0) and acted
+    py = getattr(project_box3, "py_func", project_box3)
+    assert py((0.5, -0.5, 0.1), (1.0, -1.0, 1.0), 0.5, True) == (rates, acted)
