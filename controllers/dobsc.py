@@ -1,7 +1,7 @@
 """DOBSC: backstepping with a disturbance observer and mis-known parameters (Sec. 5.6).
 
 The thesis cites its DOBSC ([1]) without equations; this is our design. The
-vehicle law is ``backstepping_common.known_model_law`` (the Sec. 5.2-5.3
+vehicle law is ``known_model.known_model_law`` (the Sec. 5.2-5.3
 structure with a fixed model and algebraic omega_d_dot) with the model
 
     a_c = 1 / ((1 - mass_error) m_nominal),   J_c = (1 - inertia_error) J_nominal,
@@ -63,7 +63,7 @@ State ``xc = [u, proj_u_time, v_hat (3), d_f_hat (3), omega_hat (3), d_tau_hat (
 Kernels (issue 12): :func:`_law` (per vehicle, compiled: the law and the observer),
 batch :func:`evaluate`, :func:`project`, :func:`lyapunov` (``BATCH_LAW``); the ``DOBSC``
 object is their K = 1 view. Parameter row (``DOBSC.params``, (43,) float64): the
-baselines' head ``KM_*`` of ``backstepping_common`` (columns 0:20), then ``20 w_f``,
+baselines' head ``P_*`` of ``known_model`` (columns 0:20), then ``20 w_f``,
 ``21 w_tau`` [rad/s], ``22 a_c`` [1/kg], ``23:32 J_c``, ``32:41 J_c^-1`` (row-major),
 ``41 d_f_max`` [m/s^2], ``42 d_tau_max`` [N m].
 """
@@ -72,24 +72,21 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.backstepping_common import (
+from controllers.backstepping_common import GRAVITY, rotation_of
+from controllers.base import BatchLaw
+from controllers.bounds import project_box3
+from controllers.known_model import (
     BASELINE_GAINS,
-    GRAVITY,
-    KM_PROJECTION,
-    KM_SIZE,
+    P_HEAD_SIZE,
+    P_PROJECTION,
     KnownModelController,
     known_model_lyapunov_of,
     known_model_project,
     known_model_step,
-    mat_vec,
-    project_box3,
-    rotation_of,
-    vec3,
 )
-from controllers.base import BatchLaw
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
-from uam_pin.rotations import cross3
+from uam_pin.rotations import cross3, mat_vec, sub3, vec3
 from uam_pin.types import CMD_SIZE, STATE_OMEGA, STATE_V
 
 __all__ = ["DOBSC", "DEFAULT_GAINS", "BATCH_LAW", "evaluate", "project", "lyapunov"]
@@ -98,9 +95,9 @@ __all__ = ["DOBSC", "DEFAULT_GAINS", "BATCH_LAW", "evaluate", "project", "lyapun
 DEFAULT_GAINS: dict[str, object] = {**BASELINE_GAINS, "w_f": 10.0, "w_tau": 40.0}
 
 #: Parameter columns after the baselines' head (module docstring).
-P_W_F, P_W_TAU, P_A_C = KM_SIZE, KM_SIZE + 1, KM_SIZE + 2
-P_J_C, P_J_C_INV = KM_SIZE + 3, KM_SIZE + 12
-P_D_F_MAX, P_D_TAU_MAX, P_SIZE = KM_SIZE + 21, KM_SIZE + 22, KM_SIZE + 23
+P_W_F, P_W_TAU, P_A_C = P_HEAD_SIZE, P_HEAD_SIZE + 1, P_HEAD_SIZE + 2
+P_J_C, P_J_C_INV = P_HEAD_SIZE + 3, P_HEAD_SIZE + 12
+P_D_F_MAX, P_D_TAU_MAX, P_SIZE = P_HEAD_SIZE + 21, P_HEAD_SIZE + 22, P_HEAD_SIZE + 23
 #: Observer states (module docstring).
 XC_V_HAT, XC_D_F_HAT, XC_OMEGA_HAT, XC_D_TAU_HAT = 2, 5, 8, 11
 
@@ -118,13 +115,11 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     tm = known_model_step(xc, y, ref, p, a_c, J_c, d_f_hat, d_tau_hat, cmd, xcd)
     tau = tm[13]
     w_f, w_tau = p[P_W_F], p[P_W_TAU]
-    proj = p[KM_PROJECTION] != 0.0
+    proj = p[P_PROJECTION] != 0.0
     R = rotation_of(y)
     omega = vec3(y, STATE_OMEGA)
-    e_v = (y[STATE_V] - xc[XC_V_HAT], y[STATE_V + 1] - xc[XC_V_HAT + 1],
-           y[STATE_V + 2] - xc[XC_V_HAT + 2])
-    e_w = (omega[0] - xc[XC_OMEGA_HAT], omega[1] - xc[XC_OMEGA_HAT + 1],
-           omega[2] - xc[XC_OMEGA_HAT + 2])
+    e_v = sub3(vec3(y, STATE_V), vec3(xc, XC_V_HAT))
+    e_w = sub3(omega, vec3(xc, XC_OMEGA_HAT))
     au = a_c * xc[0]
     g_e3 = (0.0, 0.0, GRAVITY)
     Re3 = (R[2], R[5], R[8])
@@ -163,7 +158,7 @@ def project(t, XC, P, active):
         if active[k]:
             xc, p = XC[k], P[k]
             known_model_project(xc, p)
-            if p[KM_PROJECTION] != 0.0:
+            if p[P_PROJECTION] != 0.0:
                 bf, bt = p[P_D_F_MAX], p[P_D_TAU_MAX]
                 for i in range(3):
                     xc[XC_D_F_HAT + i] = min(max(xc[XC_D_F_HAT + i], -bf), bf)

@@ -18,6 +18,7 @@ import pytest
 from random_reference import random_reference as _ref_at
 
 from controllers.absc_modified import ABSCModified
+from controllers.bounds import smooth_saturation
 from controllers.regressors import Jv_from_J
 from sim.plants.nominal import simulate_nominal
 from sim.references.vehicle import Figure8
@@ -133,7 +134,7 @@ def test_saturated_yaw_error_identity(seed):
     z_psi = float(np.angle(np.exp(1j * (y.eta[2] - ref(t).psi))))
     c = ABSCModified(M, J_NOM, gains={"z_psi_max": 0.5 * abs(z_psi)})  # |z_psi| / c = 2
     xc = _rand_xc(c, rng)
-    assert c._yaw_slope(z_psi) < 0.1  # the saturation is active here
+    assert smooth_saturation(z_psi, c.z_psi_max)[1] < 0.1  # the saturation is active here
 
     def V4b(tt, xx, yy, rr):
         return c.lyapunov_terms(tt, xx, yy, rr, TRUTH)["V_4b"]
@@ -170,7 +171,6 @@ def test_printed_k_bar_breaks_the_identity():
     k_true = c.k_bar
     c.k_bar = (g["k1"] * g["k2"] + g["k2"] * g["k3"] + g["k3"] * g["k1"] + 2
                + g["k_df"] * (1 + (g["k1"] + g["k2"]) ** 2) ** 2)
-    c._cache_key = None
     dV_bad, w_dot_bad = _directional_dV(V4b, c, t, xc, y, ref, TRUTH)
     bad = c.lyapunov_terms(t, xc, y, ref(t), TRUTH, omega_dot=w_dot_bad)["V_4b_dot"]
     assert dV == pytest.approx(good, rel=1e-5, abs=1e-7)
