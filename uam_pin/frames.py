@@ -18,14 +18,25 @@ import numpy as np
 import pinocchio as pin
 
 from uam_pin.errors import InputError
+from uam_pin.jit import njit
 from uam_pin.rotations import (
     GIMBAL_MARGIN_RAD,
     R_from_euler_zyx,
     check_pitch,
+    euler_zyx,
     euler_zyx_from_R,
     skew,
 )
-from uam_pin.types import VehicleState
+from uam_pin.types import (
+    STATE_ETA,
+    STATE_OMEGA,
+    STATE_P,
+    STATE_R,
+    STATE_SIZE,
+    STATE_V,
+    VehicleState,
+    state_from_row,
+)
 
 __all__ = [
     "T_FLIP",
@@ -39,6 +50,8 @@ __all__ = [
     "to_thesis",
     "from_thesis",
     "vehicle_state_from_pin",
+    "state_row_from_pin",
+    "state_rows_from_pin",
     "GIMBAL_MARGIN_RAD",
 ]
 
@@ -151,33 +164,71 @@ def from_thesis(x: np.ndarray, xdot: np.ndarray) -> tuple[np.ndarray, np.ndarray
     return q, v
 
 
-def vehicle_state_from_pin(q: np.ndarray, v: np.ndarray):
-    """The thesis ``VehicleState`` (NED/FRD) of the base of (q, v). No Euler angles needed.
+@njit(cache=True)
+def state_row_from_pin(q, v, y):
+    """The thesis state row ``y`` (STATE_SIZE,) of the base of Pinocchio's (q, v).
 
     ``R = T R_world_flu T`` with R_world_flu of the quaternion q[3:7] (Eigen's
     formula, not normalized), ``p = T q[0:3]``, ``v^n = R T v[0:3]``,
-    ``omega_frd = T v[3:6]``, written out in scalars (this runs every control step).
+    ``omega_frd = T v[3:6]`` and eta the ZYX angles of R (eq. 2.2, no gimbal check);
+    column layout ``uam_pin.types.STATE_*``. Scalars only, so the compiled and the
+    Python code give the same bits.
     """
-    px, py, pz, x, y, z, w = np.asarray(q, dtype=float)[0:7].tolist()
-    vx, vy, vz, wx, wy, wz = np.asarray(v, dtype=float)[0:6].tolist()
-    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    px, py, pz = q[0], q[1], q[2]
+    x, y_, z, w = q[3], q[4], q[5], q[6]
+    vx, vy, vz = v[0], v[1], v[2]
+    tx, ty, tz = 2.0 * x, 2.0 * y_, 2.0 * z
     twx, twy, twz = tx * w, ty * w, tz * w
     txx, txy, txz = tx * x, ty * x, tz * x
-    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    tyy, tyz, tzz = ty * y_, tz * y_, tz * z
     # R = T R_world_flu T flips the sign of the entries with exactly one index in {1, 2}
     r00, r01, r02 = 1.0 - (tyy + tzz), -(txy - twz), -(txz + twy)
     r10, r11, r12 = -(txy + twz), 1.0 - (txx + tzz), tyz - twx
     r20, r21, r22 = -(txz - twy), tyz + twx, 1.0 - (txx + tyy)
     vy, vz = -vy, -vz  # T v_flu
-    return VehicleState(
-        p=np.array([px, -py, -pz]),
-        v=np.array(
-            [
-                r00 * vx + r01 * vy + r02 * vz,
-                r10 * vx + r11 * vy + r12 * vz,
-                r20 * vx + r21 * vy + r22 * vz,
-            ]
-        ),
-        R=np.array([[r00, r01, r02], [r10, r11, r12], [r20, r21, r22]]),
-        omega=np.array([wx, -wy, -wz]),
-    )
+    y[STATE_P] = px
+    y[STATE_P + 1] = -py
+    y[STATE_P + 2] = -pz
+    y[STATE_V] = r00 * vx + r01 * vy + r02 * vz
+    y[STATE_V + 1] = r10 * vx + r11 * vy + r12 * vz
+    y[STATE_V + 2] = r20 * vx + r21 * vy + r22 * vz
+    y[STATE_R] = r00
+    y[STATE_R + 1] = r01
+    y[STATE_R + 2] = r02
+    y[STATE_R + 3] = r10
+    y[STATE_R + 4] = r11
+    y[STATE_R + 5] = r12
+    y[STATE_R + 6] = r20
+    y[STATE_R + 7] = r21
+    y[STATE_R + 8] = r22
+    y[STATE_OMEGA] = v[3]
+    y[STATE_OMEGA + 1] = -v[4]
+    y[STATE_OMEGA + 2] = -v[5]
+    phi, theta, psi = euler_zyx(r00, r10, r20, r21, r22)
+    y[STATE_ETA] = phi
+    y[STATE_ETA + 1] = theta
+    y[STATE_ETA + 2] = psi
+
+
+@njit(cache=True)
+def state_rows_from_pin(Q, V, Y, active):
+    """:func:`state_row_from_pin` over a batch: Q (K, nq), V (K, nv) -> Y (K, STATE_SIZE).
+
+    Rows with ``active[k]`` False are left as they are.
+    """
+    for k in range(Q.shape[0]):
+        if active[k]:
+            state_row_from_pin(Q[k], V[k], Y[k])
+
+
+_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
+
+
+def vehicle_state_from_pin(q: np.ndarray, v: np.ndarray) -> VehicleState:
+    """The thesis ``VehicleState`` (NED/FRD) of the base of (q, v): the K = 1 view of
+    :func:`state_rows_from_pin` (no Euler-angle check here)."""
+    Q = np.ascontiguousarray(q, dtype=float).reshape(1, -1)
+    V = np.ascontiguousarray(v, dtype=float).reshape(1, -1)
+    Y = np.empty((1, STATE_SIZE))
+    state_rows_from_pin(Q, V, Y, _ACTIVE_ONE)
+    return state_from_row(Y[0])

@@ -27,10 +27,19 @@ from uam_pin.frames import (
     velocity_map,
     velocity_map_dot,
 )
-from uam_pin.rotations import cross
+from uam_pin.jit import njit
 from uam_pin.rotors import RotorSet, load_rotor_sidecar
+from uam_pin.types import TRUTH_D_F, TRUTH_D_TAU, TRUTH_J, TRUTH_M, TRUTH_SIZE
 
-__all__ = ["UAM", "GRAVITY", "HOVER_LIMIT"]
+__all__ = [
+    "UAM",
+    "GRAVITY",
+    "HOVER_LIMIT",
+    "base_wrench_row",
+    "base_wrench_rows",
+    "coupling_row",
+    "coupling_rows",
+]
 
 #: Gravitational acceleration [m/s^2] (thesis g, +e3 in NED).
 GRAVITY = 9.81
@@ -261,57 +270,40 @@ class UAM:
         return self.coupling_pin(q, v, J @ xddot + Jd @ xdot, f_ext_ned, tau_ext_frd)
 
     def coupling_pin(self, q, v, a, f_ext_ned=None, tau_ext_frd=None):
-        """``coupling`` from Pinocchio's (q, v, v_dot); see ``coupling``."""
+        """``coupling`` from Pinocchio's (q, v, v_dot); see ``coupling``.
+
+        The K = 1 view of :func:`coupling_rows` (RNEA and CRBA on this model).
+        """
         q = _as_vector("q", q, self.nq)
         v = _as_vector("v", v, self.nv)
         a = _as_vector("a", a, self.nv)
-        f_ext_ned = np.zeros(3) if f_ext_ned is None else _as_vector("f_ext_ned", f_ext_ned, 3)
-        tau_ext_frd = (
-            np.zeros(3) if tau_ext_frd is None else _as_vector("tau_ext_frd", tau_ext_frd, 3)
-        )
-        tau = pin.rnea(self.model, self.data, q, v, a)  # generalized force the motion needs
-        M = self._mass_matrix_pin(q)
-        m, J_flu = M[0, 0], M[3:6, 3:6]
-        R_world_flu = pin.Quaternion(q[6], q[3], q[4], q[5]).normalized().toRotationMatrix()
-        R_ned_frd = T_FLIP @ R_world_flu @ T_FLIP
-        accel_flu = a[0:3] + cross(v[3:6], v[0:3])  # classical accel of the origin
-        v_dot_ned = R_ned_frd @ (T_FLIP @ accel_flu)
-        row_p = R_ned_frd @ (T_FLIP @ tau[0:3])  # thesis row p of M xdd + C xd + G
-        gravity_ned = np.array([0.0, 0.0, GRAVITY])
-        d_f = (f_ext_ned - row_p) / m + v_dot_ned - gravity_ned  # eq. 2.50a
-        omega_frd = T_FLIP @ v[3:6]
-        omega_dot_frd = T_FLIP @ a[3:6]
-        J = T_FLIP @ J_flu @ T_FLIP
-        torque_frd = T_FLIP @ tau[3:6]  # body torque the motion needs (tau_q + tau_ext)
-        d_tau = J @ omega_dot_frd + cross(omega_frd, J @ omega_frd) - torque_frd + tau_ext_frd
-        return d_f, d_tau  # eq. 2.50b
+        w_ext = np.zeros((1, 6))
+        if f_ext_ned is not None:
+            w_ext[0, 0:3] = _as_vector("f_ext_ned", f_ext_ned, 3)
+        if tau_ext_frd is not None:
+            w_ext[0, 3:6] = _as_vector("tau_ext_frd", tau_ext_frd, 3)
+        tau = pin.rnea(self.model, self.data, q, v, a).reshape(1, -1)  # force the motion needs
+        M = pin.crba(self.model, self.data, q)  # upper triangle
+        out = np.empty((1, TRUTH_SIZE))
+        coupling_rows(
+            q.reshape(1, -1), v.reshape(1, -1), a.reshape(1, -1), tau, mass_rows(M)[None],
+            w_ext, out, _ACTIVE_ONE,
+        )  # fmt: skip
+        d_f, d_tau = out[0, TRUTH_D_F : TRUTH_D_F + 3], out[0, TRUTH_D_TAU : TRUTH_D_TAU + 3]
+        return d_f.copy(), d_tau.copy()
 
     def base_wrench_pin(self, u, tau_frd, f_ext_ned, tau_ext_frd, q) -> np.ndarray:
         """Generalized force on the free-flyer base in Pinocchio's LOCAL coordinates.
 
         Thrust u [N] along -b3 (FRD) = +z (FLU), body torque tau_frd [N m], world
         force f_ext_ned [N] at the body origin and body torque tau_ext_frd (eq. 2.5).
+        The K = 1 view of :func:`base_wrench_rows`.
         """
         out = np.empty(6)
-        fx, fy, fz = float(f_ext_ned[0]), float(f_ext_ned[1]), float(f_ext_ned[2])
-        if fx == 0.0 and fy == 0.0 and fz == 0.0:
-            out[0] = out[1] = 0.0
-            out[2] = u
-        else:  # R_world_flu^T (T f_ned), R of the normalized quaternion (Eigen's formula)
-            x, y, z, w = q[3:7].tolist()
-            n = math.sqrt(x * x + y * y + z * z + w * w)
-            x, y, z, w = x / n, y / n, z / n, w / n
-            tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
-            twx, twy, twz = tx * w, ty * w, tz * w
-            txx, txy, txz = tx * x, ty * x, tz * x
-            tyy, tyz, tzz = ty * y, tz * y, tz * z
-            fy, fz = -fy, -fz  # NED -> NWU world
-            out[0] = (1.0 - (tyy + tzz)) * fx + (txy + twz) * fy + (txz - twy) * fz
-            out[1] = (txy - twz) * fx + (1.0 - (txx + tzz)) * fy + (tyz + twx) * fz
-            out[2] = (txz + twy) * fx + (tyz - twx) * fy + (1.0 - (txx + tyy)) * fz + u
-        out[3] = tau_frd[0] + tau_ext_frd[0]  # FRD -> FLU: T = diag(1, -1, -1)
-        out[4] = -(tau_frd[1] + tau_ext_frd[1])
-        out[5] = -(tau_frd[2] + tau_ext_frd[2])
+        base_wrench_row(
+            float(u), np.asarray(tau_frd, dtype=float), np.asarray(f_ext_ned, dtype=float),
+            np.asarray(tau_ext_frd, dtype=float), np.asarray(q, dtype=float), out,
+        )  # fmt: skip
         return out
 
     # ------------------------------------------------------------------ payload
@@ -381,3 +373,136 @@ class UAM:
         frames = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]
         lines.append(f"  body frames      {', '.join(frames)}")
         return "\n".join(lines)
+
+
+# ---------------------------------------------------------------------------------
+# Batch kernels (DESIGN.md § Batch-first): one row per vehicle, scalars only, so the
+# compiled and the Python code (UAM_NO_JIT=1) give the same bits.
+
+_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
+#: Index of the entries of the CRBA's upper triangle a mass row holds: M[0, 0] and the
+#: rotational block M[3:6, 3:6] (Pinocchio LOCAL, FLU) as 00, 01, 02, 11, 12, 22.
+MASS_ROW_SIZE = 7
+
+
+def mass_rows(M: np.ndarray) -> np.ndarray:
+    """The mass row (MASS_ROW_SIZE,) of a CRBA result (its upper triangle is read)."""
+    return np.array([M[0, 0], M[3, 3], M[3, 4], M[3, 5], M[4, 4], M[4, 5], M[5, 5]])
+
+
+@njit(cache=True)
+def base_wrench_row(u, tau_frd, f_ext_ned, tau_ext_frd, q, out):
+    """Generalized force (6,) on the free-flyer base, LOCAL, written into ``out[0:6]``.
+
+    Thrust u [N] along -b3 (FRD) = +z (FLU), body torque tau_frd (3,) [N m], world force
+    f_ext_ned (3,) [N] at the body origin and body torque tau_ext_frd (3,) (eq. 2.5); q
+    the configuration (its quaternion q[3:7] is normalized here, Eigen's formula).
+    """
+    fx, fy, fz = f_ext_ned[0], f_ext_ned[1], f_ext_ned[2]
+    if fx == 0.0 and fy == 0.0 and fz == 0.0:
+        out[0] = 0.0
+        out[1] = 0.0
+        out[2] = u
+    else:  # R_world_flu^T (T f_ned), R of the normalized quaternion (Eigen's formula)
+        x, y, z, w = q[3], q[4], q[5], q[6]
+        n = math.sqrt(x * x + y * y + z * z + w * w)
+        x, y, z, w = x / n, y / n, z / n, w / n
+        tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+        twx, twy, twz = tx * w, ty * w, tz * w
+        txx, txy, txz = tx * x, ty * x, tz * x
+        tyy, tyz, tzz = ty * y, tz * y, tz * z
+        fy, fz = -fy, -fz  # NED -> NWU world
+        out[0] = (1.0 - (tyy + tzz)) * fx + (txy + twz) * fy + (txz - twy) * fz
+        out[1] = (txy - twz) * fx + (1.0 - (txx + tzz)) * fy + (tyz + twx) * fz
+        out[2] = (txz + twy) * fx + (tyz - twx) * fy + (1.0 - (txx + tyy)) * fz + u
+    out[3] = tau_frd[0] + tau_ext_frd[0]  # FRD -> FLU: T = diag(1, -1, -1)
+    out[4] = -(tau_frd[1] + tau_ext_frd[1])
+    out[5] = -(tau_frd[2] + tau_ext_frd[2])
+
+
+@njit(cache=True)
+def base_wrench_rows(CMD, WEXT, Q, TAU, active):
+    """:func:`base_wrench_row` over a batch into ``TAU[:, 0:6]``.
+
+    Args:
+        CMD: (K, >= 4) realized thrust u [N] and torque tau_frd (3,) [N m] (``CMD_*``).
+        WEXT: (K, 6) external force f_ext_ned [N] and torque tau_ext_frd [N m].
+        Q: (K, nq) configurations; TAU: (K, nv) generalized forces (first 6 written).
+        active: (K,) bool; inactive rows are skipped.
+    """
+    for k in range(Q.shape[0]):
+        if active[k]:
+            base_wrench_row(CMD[k, 0], CMD[k, 1:4], WEXT[k, 0:3], WEXT[k, 3:6], Q[k], TAU[k])
+
+
+@njit(cache=True)
+def coupling_row(q, v, a, tau, mass, w_ext, out):
+    """Truth row (``TRUTH_*``) of eq. 2.50 at Pinocchio's (q, v, v_dot).
+
+    Args:
+        q, v, a: configuration, velocity (LOCAL) and its derivative.
+        tau: (nv,) RNEA(q, v, a), the generalized force the motion needs.
+        mass: (MASS_ROW_SIZE,) CRBA entries (see :func:`mass_rows`).
+        w_ext: (6,) external force f_ext_ned [N] and torque tau_ext_frd [N m].
+        out: (TRUTH_SIZE,) m [kg], J_eta_eta (FRD, row-major), d_f [m/s^2] NED (eq. 2.50a),
+            d_tau [N m] FRD (eq. 2.50b).
+    """
+    m = mass[0]
+    j00, j01, j02, j11, j12, j22 = mass[1], mass[2], mass[3], mass[4], mass[5], mass[6]
+    # J = T J_flu T: the couplings of axis 0 with the axes 1, 2 change sign
+    j01, j02 = -j01, -j02
+    x, y, z, w = q[3], q[4], q[5], q[6]
+    n = math.sqrt(x * x + y * y + z * z + w * w)
+    x, y, z, w = x / n, y / n, z / n, w / n
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    # R_ned_frd = T R_world_flu T (normalized quaternion)
+    r00, r01, r02 = 1.0 - (tyy + tzz), -(txy - twz), -(txz + twy)
+    r10, r11, r12 = -(txy + twz), 1.0 - (txx + tzz), tyz - twx
+    r20, r21, r22 = -(txz - twy), tyz + twx, 1.0 - (txx + tyy)
+    # classical acceleration of the origin, FLU -> FRD
+    ax = a[0] + (v[4] * v[2] - v[5] * v[1])
+    ay = -(a[1] + (v[5] * v[0] - v[3] * v[2]))
+    az = -(a[2] + (v[3] * v[1] - v[4] * v[0]))
+    fx, fy, fz = tau[0], -tau[1], -tau[2]  # the motion's force, FRD
+    g = GRAVITY
+    out[TRUTH_M] = m
+    out[TRUTH_D_F] = (w_ext[0] - (r00 * fx + r01 * fy + r02 * fz)) / m + (
+        r00 * ax + r01 * ay + r02 * az
+    )
+    out[TRUTH_D_F + 1] = (w_ext[1] - (r10 * fx + r11 * fy + r12 * fz)) / m + (
+        r10 * ax + r11 * ay + r12 * az
+    )
+    out[TRUTH_D_F + 2] = (w_ext[2] - (r20 * fx + r21 * fy + r22 * fz)) / m + (
+        r20 * ax + r21 * ay + r22 * az
+    ) - g
+    wx, wy, wz = v[3], -v[4], -v[5]  # omega_frd
+    dx, dy, dz = a[3], -a[4], -a[5]  # omega_dot_frd
+    jw0 = j00 * wx + j01 * wy + j02 * wz
+    jw1 = j01 * wx + j11 * wy + j12 * wz
+    jw2 = j02 * wx + j12 * wy + j22 * wz
+    tq0 = (j00 * dx + j01 * dy + j02 * dz) + (wy * jw2 - wz * jw1)
+    tq1 = (j01 * dx + j11 * dy + j12 * dz) + (wz * jw0 - wx * jw2)
+    tq2 = (j02 * dx + j12 * dy + j22 * dz) + (wx * jw1 - wy * jw0)
+    out[TRUTH_D_TAU] = tq0 - tau[3] + w_ext[3]  # - T tau[3:6] + tau_ext_frd
+    out[TRUTH_D_TAU + 1] = tq1 + tau[4] + w_ext[4]
+    out[TRUTH_D_TAU + 2] = tq2 + tau[5] + w_ext[5]
+    out[TRUTH_J] = j00
+    out[TRUTH_J + 1] = j01
+    out[TRUTH_J + 2] = j02
+    out[TRUTH_J + 3] = j01
+    out[TRUTH_J + 4] = j11
+    out[TRUTH_J + 5] = j12
+    out[TRUTH_J + 6] = j02
+    out[TRUTH_J + 7] = j12
+    out[TRUTH_J + 8] = j22
+
+
+@njit(cache=True)
+def coupling_rows(Q, V, A, TAU, MASS, WEXT, TR, active):
+    """:func:`coupling_row` over a batch: (K, ...) rows in, TR (K, TRUTH_SIZE) out."""
+    for k in range(Q.shape[0]):
+        if active[k]:
+            coupling_row(Q[k], V[k], A[k], TAU[k], MASS[k], WEXT[k], TR[k])
