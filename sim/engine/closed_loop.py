@@ -1,0 +1,528 @@
+"""K UAMs in closed loop on the multibody plant: controllers, arm, actuators, recorder.
+
+The system that ``sim.engine.loop.run_loop`` steps for the full simulator (what
+``Simulator.run`` did for one vehicle). Per vehicle it holds a
+:class:`UamCase` (the objects ``sim.build`` makes from a RunConfig); the batch
+state is arrays with a leading axis K: ``Q`` (K, nq), ``V`` (K, nv), controller
+states ``XC`` (K, n_xc), arm controller states ``XA`` (K, n_xa), motor states in
+the mixer.
+
+A control step (``control``) is: the state rows ``Y`` of (Q, V)
+(``uam_pin.frames.state_rows_from_pin``), the references, the vehicle law, the arm
+law, the mixer; in sampled mode the controller states then step by forward Euler
+at ``control_dt`` and are projected (``post_step``), as ``Simulator.run`` did. A
+physics step (``step``) is RK4 on the manifold (or semi-implicit Euler): each stage
+is one compiled call (``sim.engine.multibody.stage_kernel``: the stage state and its
+generalized force) and one ABA per model group; the last call also checks each
+vehicle for divergence. In continuous mode the controllers are evaluated at every
+stage and their states are part of the RK4.
+
+Ground truth (m, J_eta_eta, d_f, d_tau of eq. 2.50) is computed at the recording
+rate when it is recorded; an oracle (``needs_truth``, AKBSC) always gets it, one
+control sample old as ``Simulator.run`` gave it: the truth of the last physics step.
+
+A sensor (the IBVS camera of Ch. 3 is the next one) plugs in as one more stage of
+``control``: it reads (Q, V) and writes its measurement rows, at its own rate (a
+multiple of dt, like ``ctrl_every``), before the law that reads them.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import pinocchio as pin
+
+from sim.engine.integrators import rk4_prepare, stage_h, z_euler, z_finish, z_prepare
+from sim.engine.laws import arm_law, vehicle_law
+from sim.engine.multibody import (
+    DIVERGENCE_REASONS,
+    IN_ARM,
+    IN_CMD,
+    IN_WEXT,
+    MultibodyPlant,
+    check_kernel,
+    finish_kernel,
+    input_size,
+    stage_kernel,
+)
+from sim.engine.providers import ArmReferenceRows, DisturbanceRows, MixerRows, ReferenceRows
+from sim.engine.recorder import Field, Recorder
+from uam_pin.frames import state_rows_from_pin
+from uam_pin.jit import njit
+from uam_pin.model import MASS_ROW_SIZE
+from uam_pin.rotations import GIMBAL_MARGIN_RAD
+from uam_pin.types import (
+    CMD_SIZE,
+    REF_P,
+    REF_PSI,
+    REF_SIZE,
+    REF_V,
+    STATE_ETA,
+    STATE_OMEGA,
+    STATE_P,
+    STATE_R,
+    STATE_SIZE,
+    STATE_V,
+    TRUTH_D_F,
+    TRUTH_D_TAU,
+    TRUTH_J,
+    TRUTH_M,
+    TRUTH_SIZE,
+)
+
+__all__ = ["UamCase", "UamClosedLoop", "result_fields"]
+
+
+@dataclass
+class UamCase:
+    """One vehicle of a batch: everything ``Simulator`` held, and its initial state."""
+
+    uam: object
+    controller: object
+    reference: object
+    mixer: object
+    q0: np.ndarray
+    v0: np.ndarray
+    arm_controller: object = None
+    arm_reference: object = None
+    disturbance: object = None
+    payload: object = None  # sim.simulator.PayloadEvents
+    motor_time_constant: float = 0.0
+    max_position_m: float = 100.0
+    max_tilt_deg: float = 90.0
+    scene: dict = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------- recorded fields
+_NAMES = (
+    "q", "v", "p_ned", "v_ned", "eta", "omega_frd", "alpha", "alpha_dot", "alpha_ref",
+    "tau_arm", "p_ref_ned", "v_ref_ned", "psi_ref", "u_cmd", "u_real", "tau_cmd_frd",
+    "tau_real_frd", "rotor_thrust", "rotor_thrust_cmd", "saturated", "truth_m", "truth_J",
+    "truth_d_f", "v_dot_ned", "omega_dot_frd", "alpha_ddot", "truth_d_tau", "lyapunov",
+    "ee_world", "payload_world", "payload_attached", "xc",
+)  # fmt: skip
+_ID = {name: i for i, name in enumerate(_NAMES)}
+(F_Q, F_V, F_P, F_VN, F_ETA, F_OM, F_AL, F_ALD, F_ALR, F_TARM, F_PREF, F_VREF, F_PSIR,
+ F_UC, F_UR, F_TC, F_TR, F_ROT, F_ROTC, F_SAT, F_TM, F_TJ, F_TDF, F_VD, F_OMD, F_ALDD,
+ F_TDT, F_LYA, F_EE, F_PAY, F_PAYA, F_XC) = range(len(_NAMES))  # fmt: skip
+_TRUTH_FIELDS = ("truth_m", "truth_J", "truth_d_f", "truth_d_tau", "lyapunov")
+
+
+def result_fields(nq, nv, n_rot, n_xc, *, truth=True, ee=True, payload=False) -> list[Field]:
+    """The fields of a UAM run, in the order of today's result.npz (plus ``xc``, the
+    controller states from which the ``est_*`` arrays are made)."""
+    n_arm = nv - 6
+    shapes = {
+        "q": (nq,), "v": (nv,), "p_ned": (3,), "v_ned": (3,), "eta": (3,), "omega_frd": (3,),
+        "alpha": (n_arm,), "alpha_dot": (n_arm,), "alpha_ref": (n_arm,), "tau_arm": (n_arm,),
+        "p_ref_ned": (3,), "v_ref_ned": (3,), "psi_ref": (), "u_cmd": (), "u_real": (),
+        "tau_cmd_frd": (3,), "tau_real_frd": (3,), "rotor_thrust": (n_rot,),
+        "rotor_thrust_cmd": (n_rot,), "saturated": (), "truth_m": (), "truth_J": (3, 3),
+        "truth_d_f": (3,), "v_dot_ned": (3,), "omega_dot_frd": (3,), "alpha_ddot": (n_arm,),
+        "truth_d_tau": (3,), "lyapunov": (), "ee_world": (3,), "payload_world": (7,),
+        "payload_attached": (), "xc": (n_xc,),
+    }  # fmt: skip
+    fields = [Field("t")]
+    for name in _NAMES:
+        if (name in _TRUTH_FIELDS and not truth) or (name == "ee_world" and not ee):
+            continue
+        if name.startswith("payload") and not payload:
+            continue
+        fields.append(Field(name, shapes[name], name in ("saturated", "payload_attached")))
+    return fields
+
+
+@njit(cache=True)
+def _put(row, off, src):
+    if off >= 0:
+        for j in range(src.shape[0]):
+            row[off + j] = src[j]
+
+
+@njit(cache=True)
+def record_kernel(i, REC, OFF, Q, V, Y, REF, CMD, IN, ROT, AREF, TR, LYA, A, EE, PAY, XC,
+                  active):  # fmt: skip
+    """Sample i of every active vehicle into REC (field offsets OFF, -1: not recorded)."""
+    nq, nv = Q.shape[1], V.shape[1]
+    n_arm = nv - 6
+    n_rot = (ROT.shape[1] - 1) // 2
+    for k in range(Q.shape[0]):
+        if not active[k]:
+            continue
+        r = REC[i, k]
+        q, v, y, a = Q[k], V[k], Y[k], A[k]
+        _put(r, OFF[F_Q], q)
+        _put(r, OFF[F_V], v)
+        _put(r, OFF[F_P], y[STATE_P : STATE_P + 3])
+        _put(r, OFF[F_VN], y[STATE_V : STATE_V + 3])
+        o = OFF[F_ETA]
+        theta = y[STATE_ETA + 1]
+        gimbal = abs(abs(theta) - math.pi / 2) < GIMBAL_MARGIN_RAD
+        for j in range(3):
+            r[o + j] = math.nan if gimbal else y[STATE_ETA + j]
+        _put(r, OFF[F_OM], y[STATE_OMEGA : STATE_OMEGA + 3])
+        _put(r, OFF[F_AL], q[nq - n_arm :])
+        _put(r, OFF[F_ALD], v[6:])
+        _put(r, OFF[F_ALR], AREF[k, 0:n_arm])
+        _put(r, OFF[F_TARM], IN[k, IN_ARM : IN_ARM + n_arm])
+        _put(r, OFF[F_PREF], REF[k, REF_P : REF_P + 3])
+        _put(r, OFF[F_VREF], REF[k, REF_V : REF_V + 3])
+        r[OFF[F_PSIR]] = REF[k, REF_PSI]
+        r[OFF[F_UC]] = CMD[k, 0]
+        r[OFF[F_UR]] = IN[k, IN_CMD]
+        _put(r, OFF[F_TC], CMD[k, 1:4])
+        _put(r, OFF[F_TR], IN[k, IN_CMD + 1 : IN_CMD + 4])
+        _put(r, OFF[F_ROT], ROT[k, 0:n_rot])
+        _put(r, OFF[F_ROTC], ROT[k, n_rot : 2 * n_rot])
+        r[OFF[F_SAT]] = ROT[k, 2 * n_rot]
+        if OFF[F_TM] >= 0:
+            r[OFF[F_TM]] = TR[k, TRUTH_M]
+            _put(r, OFF[F_TJ], TR[k, TRUTH_J : TRUTH_J + 9])
+            _put(r, OFF[F_TDF], TR[k, TRUTH_D_F : TRUTH_D_F + 3])
+            _put(r, OFF[F_TDT], TR[k, TRUTH_D_TAU : TRUTH_D_TAU + 3])
+            r[OFF[F_LYA]] = LYA[k]
+        # v_dot^n = R T (a_lin + omega x v), omega_dot_frd = T a_ang (LOCAL -> NED/FRD)
+        ax = a[0] + (v[4] * v[2] - v[5] * v[1])
+        ay = -(a[1] + (v[5] * v[0] - v[3] * v[2]))
+        az = -(a[2] + (v[3] * v[1] - v[4] * v[0]))
+        o = OFF[F_VD]
+        for j in range(3):
+            rr = STATE_R + 3 * j
+            r[o + j] = y[rr] * ax + y[rr + 1] * ay + y[rr + 2] * az
+        o = OFF[F_OMD]
+        r[o] = a[3]
+        r[o + 1] = -a[4]
+        r[o + 2] = -a[5]
+        _put(r, OFF[F_ALDD], a[6:])
+        _put(r, OFF[F_EE], EE[k])
+        _put(r, OFF[F_PAY], PAY[k, 0:7])
+        if OFF[F_PAYA] >= 0:
+            r[OFF[F_PAYA]] = PAY[k, 7]
+        _put(r, OFF[F_XC], XC[k])
+
+
+def _event_step(t_event: float, dt: float, n_steps: int) -> int | None:
+    """The step k at which ``abs(k dt - t_event) < dt / 2`` (Simulator's test), if any."""
+    k0 = int(round(t_event / dt))
+    for k in (k0 - 1, k0, k0 + 1):
+        if 0 <= k <= n_steps and abs(k * dt - t_event) < 0.5 * dt:
+            return k
+    return None
+
+
+class UamClosedLoop:
+    """The system of ``run_loop`` for K UAMs (module docstring).
+
+    Args:
+        cases: the K vehicles.
+        timing: ``sim.engine.loop.Timing``.
+        mode: "sampled" or "continuous"; integrator: "rk4" or "euler".
+        control_dt: controller period [s] (sampled mode).
+        record_truth: record truth_m, truth_J, truth_d_f, truth_d_tau and lyapunov.
+        n_threads: threads of the ABA and RNEA pools.
+    """
+
+    def __init__(self, cases: list[UamCase], timing, *, mode="sampled", integrator="rk4",
+                 control_dt=None, record_truth=True, n_threads=1):  # fmt: skip
+        self.cases = cases
+        self.K = K = len(cases)
+        self.timing = timing
+        self.dt = timing.dt
+        self.control_dt = float(control_dt if control_dt is not None else timing.dt)
+        self.continuous = mode == "continuous"
+        self.euler = integrator == "euler"
+        self.record_truth = bool(record_truth)
+        self.active = np.ones(K, dtype=np.bool_)
+        mass_factors = [None if c.disturbance is None else c.disturbance.mass_factor
+                        for c in cases]  # fmt: skip
+        self.plant = p = MultibodyPlant([c.uam for c in cases], mass_factors, n_threads)
+        nq, nv, n_arm = p.nq, p.nv, p.n_arm
+        self.law = vehicle_law([c.controller for c in cases])
+        self.needs_truth = self.law.needs_truth
+        self.arm = arm_law([c.arm_controller if n_arm else None for c in cases], n_arm)
+        self.refs = ReferenceRows([c.reference for c in cases])
+        self.arefs = ArmReferenceRows([c.arm_reference for c in cases], n_arm)
+        self.mixer = MixerRows([c.mixer for c in cases], [c.motor_time_constant for c in cases])
+        self._mass0 = [float(c.uam.total_mass) for c in cases]
+        self.dist = DisturbanceRows([c.disturbance for c in cases], self._mass0)
+        z = np.zeros
+        self.Q = np.ascontiguousarray(np.stack([np.asarray(c.q0, float) for c in cases]))
+        self.V = np.ascontiguousarray(np.stack([np.asarray(c.v0, float) for c in cases]))
+        self.XC = self.law.x0()
+        self.XA = self.arm.x0()
+        n_xc, n_xa = self.XC.shape[1], self.XA.shape[1]
+        self.Y, self.REF = z((K, STATE_SIZE)), z((K, REF_SIZE))
+        self.AREF = z((K, 3 * n_arm))
+        self.TR = np.full((K, TRUTH_SIZE), np.nan)
+        self.TRC = np.full((K, TRUTH_SIZE), np.nan)  # the truth the oracle reads
+        self.TR_last = np.full((K, TRUTH_SIZE), np.nan)
+        self.has_last = np.zeros(K, dtype=np.bool_)
+        self.CMD, self.XCD, self.XAD = z((K, CMD_SIZE)), z((K, n_xc)), z((K, n_xa))
+        self.IN = z((K, input_size(n_arm)))
+        self.IN_CTRL = z((K, input_size(n_arm)))
+        self.REAL = self.IN[:, IN_CMD : IN_CMD + 4]
+        self.WEXT = self.IN[:, IN_WEXT : IN_WEXT + 6]
+        self.TARM = self.IN[:, IN_ARM:]
+        self.ROT = z((K, self.mixer.rot_size))
+        self.TAU, self.A, self.ZERO_A = z((K, nv)), z((K, nv)), z((K, nv))
+        self.QS, self.VS, self.W = z((K, nq)), z((K, nv)), z((K, p.n_ws))
+        self.XCS, self.XCSUM = z((K, n_xc)), z((K, n_xc))
+        self.XAS, self.XASUM = z((K, n_xa)), z((K, n_xa))
+        self.LYA = np.full(K, np.nan)
+        self.EE, self.PAY = z((K, 3)), z((K, 8))
+        self.MASS, self.RNEA = z((K, MASS_ROW_SIZE)), z((K, nv))
+        self.CODE = z(K, dtype=np.int64)
+        self.BOUNDS = np.array(
+            [[c.max_position_m, math.cos(math.radians(c.max_tilt_deg))] for c in cases]
+        )
+        self._ee = [None if c.uam.ee_frame is None else c.uam.ee_frame_id() for c in cases]
+        self._has_payload = [c.payload is not None for c in cases]
+        self.held = np.zeros(K, dtype=np.bool_)
+        self._rest = [None if c.payload is None else np.array(c.payload.start_pose_world, float)
+                      for c in cases]  # fmt: skip
+        self._events: list[list[dict]] = [[] for _ in range(K)]
+        self._schedule: dict[int, list[tuple[int, str]]] = {}
+        for j, c in enumerate(cases):
+            if c.payload is None:
+                continue
+            for kind, te in (("grasp", c.payload.grasp_time), ("release", c.payload.release_time)):
+                ks = _event_step(float(te), self.dt, timing.n_steps)
+                if ks is not None:
+                    self._schedule.setdefault(ks, []).append((j, kind))
+        self.fields = result_fields(
+            nq, nv, self.mixer.n_rot, n_xc, truth=self.record_truth,
+            ee=any(e is not None for e in self._ee), payload=any(self._has_payload),
+        )  # fmt: skip
+        self.recorder = Recorder(self.fields, timing.n_out, K, _ID)
+        self._fk = [e is not None or hp for e, hp in zip(self._ee, self._has_payload, strict=True)]
+        self._any_fk = any(self._fk)
+        self._y_t = math.nan  # Y (and REF, AREF) hold the state at this time
+        self._stage1 = False  # A holds a(t, Q, V) with this step's inputs
+
+    # ---------------------------------------------------------------- pieces
+    def _accel(self, t, Q, V) -> None:
+        """A = a(t, Q, V) with the held inputs (the disturbance and models at t)."""
+        self.dist.fill(t, self.WEXT, self.active)
+        self.plant.apply_time(t)
+        stage_kernel(1, self.dt, self.plant.layout, self.plant.nxi, Q, V, self.A, self.W,
+                     self.QS, self.VS, self.IN, self.TAU, self.active)  # fmt: skip
+        self.plant.aba(Q, V, self.TAU, self.A)
+
+    def _truth(self, t, A, TR) -> None:
+        """TR = truth at (t, Q, V, A) (models and external wrench at t)."""
+        self.plant.apply_time(t)
+        self.dist.fill(t, self.WEXT, self.active)
+        self.plant.truth(self.Q, self.V, A, self.WEXT, TR, self.MASS, self.RNEA, self.active)
+
+    def _observe(self, t, Q, V) -> None:
+        state_rows_from_pin(Q, V, self.Y, self.active)
+        self.refs.fill(t, self.REF, self.active)
+        self.arefs.fill(t, self.AREF, self.active)
+
+    def _laws(self, t, Q, V, XC, XA, TR, lag: bool) -> None:
+        """Vehicle law, arm law and mixer at (t, Q, V, XC, XA); Y, REF, AREF at t."""
+        self.law.evaluate(t, XC, self.Y, self.REF, TR, self.CMD, self.XCD, self.active)
+        self.arm.evaluate(t, XA, Q, V, self.AREF, self.TARM, self.XAD, self.active)
+        self.mixer.mix(self.CMD, self.REAL, self.ROT, self.control_dt, self.active, lag)
+
+    # ---------------------------------------------------------------- the loop's calls
+    def events(self, k: int, t: float) -> None:
+        """Payload grasp and release scheduled at step k."""
+        todo = self._schedule.get(k)
+        if not todo:
+            return
+        for j, kind in todo:
+            if not self.active[j]:
+                continue
+            if kind == "grasp" and not self.held[j]:
+                self._grasp(j, t)
+            elif kind == "release" and self.held[j]:
+                self._release(j, t)
+        self._y_t, self._stage1 = math.nan, False
+
+    def control(self, t: float, update: bool) -> None:
+        """Measure, evaluate the laws and the mixer; sampled: step XC, XA by Euler."""
+        active = self.active
+        self._observe(t, self.Q, self.V)
+        self._y_t = t
+        TR = self.TR_last
+        if self.needs_truth:
+            TR = self.TRC
+            TR[:] = self.TR_last
+            missing = active & ~self.has_last
+            if missing.any():  # the first sample: the truth at rest (v_dot = 0)
+                self.plant.apply_time(t)
+                self.dist.fill(t, self.WEXT, active)
+                self.plant.truth(self.Q, self.V, self.ZERO_A, self.WEXT, TR, self.MASS,
+                                 self.RNEA, missing)  # fmt: skip
+        self._laws(t, self.Q, self.V, self.XC, self.XA, TR, True)
+        self._stage1 = False
+        if self.continuous and self.needs_truth:
+            self.IN_CTRL[:] = self.IN  # the stages overwrite the inputs
+        if update and not self.continuous:
+            h = self.control_dt
+            z_euler(h, self.XC, self.XCD, active)
+            self.law.project(t, self.XC, active)
+            if self.XA.shape[1]:
+                z_euler(h, self.XA, self.XAD, active)
+                self.arm.project(t, self.XA, active)
+
+    def record(self, t: float) -> None:
+        """One recorded sample of every active vehicle (with a(t) and the truth)."""
+        active = self.active
+        if self._y_t != t:
+            self._observe(t, self.Q, self.V)
+            self._y_t = t
+        self._accel(t, self.Q, self.V)
+        self._stage1 = True
+        if self.record_truth or self.needs_truth:
+            self._truth(t, self.A, self.TR)
+            if self.needs_truth:
+                self.TR_last[active] = self.TR[active]
+                self.has_last |= active
+            if self.record_truth:
+                self.law.lyapunov(t, self.XC, self.Y, self.REF, self.TR, self.LYA, active)
+        if self._any_fk:
+            self._kinematics()
+        rec = self.recorder
+        record_kernel(rec.i, rec.REC, rec.offsets, self.Q, self.V, self.Y, self.REF, self.CMD,
+                      self.IN, self.ROT, self.AREF, self.TR, self.LYA, self.A, self.EE,
+                      self.PAY, self.XC, active)  # fmt: skip
+        rec.advance(t, active)
+
+    def step(self, k: int, t: float):
+        """One physics step of every active vehicle; returns the divergence codes."""
+        if self.continuous:
+            return self._continuous_step(t)
+        p, dt, active = self.plant, self.dt, self.active
+        if not self._stage1:
+            self._accel(t, self.Q, self.V)
+        if not self.euler:
+            for s in (2, 3, 4):
+                ts = t + stage_h(s, dt)
+                self.dist.fill(ts, self.WEXT, active)
+                p.apply_time(ts)
+                stage_kernel(s, dt, p.layout, p.nxi, self.Q, self.V, self.A, self.W, self.QS,
+                             self.VS, self.IN, self.TAU, active)  # fmt: skip
+                p.aba(self.QS, self.VS, self.TAU, self.A)
+        finish_kernel(self.euler, dt, p.layout, p.nxi, self.Q, self.V, self.A, self.W, self.VS,
+                      self.XC, self.BOUNDS, self.CODE, active)  # fmt: skip
+        return self.CODE
+
+    def _continuous_step(self, t: float):
+        p, dt, active = self.plant, self.dt, self.active
+        if self.needs_truth:  # stage 1 with the truth the record may just have renewed
+            self._observe(t, self.Q, self.V)
+            self._laws(t, self.Q, self.V, self.XC, self.XA, self.TR_last, False)
+            self._accel(t, self.Q, self.V)
+        elif not self._stage1:  # stage 1 is the control step's evaluation
+            self._accel(t, self.Q, self.V)
+        if not self.euler:
+            for s in (2, 3, 4):
+                ts = t + stage_h(s, dt)
+                rk4_prepare(s, dt, p.layout, p.nxi, self.Q, self.V, self.A, self.W, self.QS,
+                            self.VS, active)  # fmt: skip
+                z_prepare(s, dt, self.XC, self.XCD, self.XCS, self.XCSUM, active)
+                z_prepare(s, dt, self.XA, self.XAD, self.XAS, self.XASUM, active)
+                self._observe(ts, self.QS, self.VS)
+                self._laws(ts, self.QS, self.VS, self.XCS, self.XAS, self.TR_last, False)
+                self._accel(ts, self.QS, self.VS)
+        finish_kernel(self.euler, dt, p.layout, p.nxi, self.Q, self.V, self.A, self.W, self.VS,
+                      self.XC, self.BOUNDS, self.CODE, active)  # fmt: skip
+        ok = active & (self.CODE == 0)
+        if self.euler:
+            z_euler(dt, self.XC, self.XCD, ok)
+            z_euler(dt, self.XA, self.XAD, ok)
+        else:
+            z_finish(dt, self.XC, self.XCD, self.XCSUM, ok)
+            z_finish(dt, self.XA, self.XAD, self.XASUM, ok)
+        self.law.project(t + dt, self.XC, ok)
+        if self.XA.shape[1]:
+            self.arm.project(t + dt, self.XA, ok)
+        return self.CODE
+
+    def after_step(self, k: int, t: float) -> None:
+        """The oracle's truth of the new state (one sample old at the next control)."""
+        self._y_t, self._stage1 = math.nan, False
+        if self.needs_truth and k % self.timing.ctrl_every == 0:
+            if self.continuous:
+                self.IN[:] = self.IN_CTRL
+            self._accel(t, self.Q, self.V)  # the inputs and disturbance of t, as Simulator
+            self._truth(t + self.dt, self.A, self.TR_last)
+            self.has_last |= self.active
+
+    def final_codes(self) -> np.ndarray:
+        check_kernel(self.Q, self.V, self.XC, self.BOUNDS, self.CODE, self.active)
+        return np.where(self.active, self.CODE, 0)
+
+    def reason(self, j: int, code: int) -> str:
+        c = self.cases[j]
+        tilt = math.degrees(math.acos(math.cos(math.radians(c.max_tilt_deg))))
+        return DIVERGENCE_REASONS[code].format(max_position_m=c.max_position_m, max_tilt_deg=tilt)
+
+    def events_log(self) -> list[list[dict]]:
+        return self._events
+
+    def live_extras(self) -> dict:
+        return {"thrust": float(self.IN[0, IN_CMD])}
+
+    # ---------------------------------------------------------------- payload, kinematics
+    def _held_pose(self, j: int, oMf) -> np.ndarray:
+        pl = self.cases[j].payload
+        return pin.SE3ToXYZQUAT(oMf * pin.SE3(pl.com_rotation_in_ee, pl.com_in_ee))
+
+    def _kinematics(self) -> None:
+        for j in range(self.K):
+            if not (self.active[j] and self._fk[j]):
+                continue
+            fid = self._ee[j]
+            if fid is None:
+                continue
+            oMf = self.plant.frame_placement(j, self.Q[j], fid)
+            self.EE[j] = oMf.translation
+            if self._has_payload[j]:
+                self.PAY[j, 0:7] = self._held_pose(j, oMf) if self.held[j] else self._rest[j]
+                self.PAY[j, 7] = 1.0 if self.held[j] else 0.0
+
+    def _grasp(self, j: int, t: float) -> None:
+        """Perfectly inelastic grasp of a payload at rest: v+ = M+^-1 M- v-."""
+        pl, c = self.cases[j].payload, self.cases[j]
+        self.plant.apply_time(t)
+        M_before = self.plant.mass_matrix(j, self.Q[j])
+        R = pl.com_rotation_in_ee
+        self.plant.attach(j, pl.mass, R @ pl.inertia_com @ R.T, pl.com_in_ee, self._ee[j])
+        self.plant.apply_time(t)
+        M_after = self.plant.mass_matrix(j, self.Q[j])
+        self.V[j] = np.linalg.solve(M_after, M_before @ self.V[j])
+        self.held[j] = True
+        self.dist.set_mass(j, float(c.uam.total_mass) + pl.mass)
+        self._events[j].append({"t": t, "event": "grasp"})
+
+    def _release(self, j: int, t: float) -> None:
+        pl = self.cases[j].payload
+        pose = self._held_pose(j, self.plant.frame_placement(j, self.Q[j], self._ee[j]))
+        rest = pose.copy()
+        rest[2] = pl.rest_height_world
+        yaw = pin.rpy.matrixToRpy(pin.Quaternion(pose[6], *pose[3:6]).toRotationMatrix())[2]
+        rest[3:7] = pin.Quaternion(pin.rpy.rpyToMatrix(0.0, 0.0, yaw)).coeffs()
+        self._rest[j] = rest
+        self.plant.detach(j)
+        self.held[j] = False
+        self.dist.set_mass(j, self._mass0[j])
+        self._events[j].append({"t": t, "event": "release"})
+
+    # ---------------------------------------------------------------- results
+    def case_arrays(self, j: int) -> dict[str, np.ndarray]:
+        """Vehicle j's result.npz arrays (today's names, ``est_*`` from its states)."""
+        skip = ["xc"]
+        if self._ee[j] is None:
+            skip.append("ee_world")
+        if not self._has_payload[j]:
+            skip += ["payload_world", "payload_attached"]
+        out = self.recorder.case_arrays(j, tuple(skip))
+        xc = self.recorder.column(j, "xc")
+        for name, value in self.law.estimates(j, xc).items():
+            out[f"est_{name}"] = value
+        return out

@@ -1,0 +1,217 @@
+"""The controllers of a batch, behind one interface over K vehicles.
+
+A vehicle law fills, at time t, the command rows ``CMD`` (K, CMD_SIZE) and the
+state derivatives ``XCD`` (K, n_xc) from the controller states ``XC``, the measured
+state rows ``Y``, the references ``REF`` and (oracles only) the truth ``TR``:
+
+- :class:`KernelLaw`: the controllers are ``controllers.base.KernelController``\\ s of
+  one class; their compiled ``batch_law()`` runs once for the whole batch, with the
+  per-vehicle parameter rows stacked (K different gain sets);
+- :class:`PythonLaw`: any ``controllers.base.Controller`` written in plain Python,
+  run vehicle by vehicle through ``output``, ``derivative`` and ``post_step`` on the
+  ``VehicleState``/``Reference``/``Truth`` objects of the rows. Slower, and nothing
+  else to write.
+
+:func:`vehicle_law` picks the right one. The arm's joint controllers have the same
+two forms (:class:`PythonArmLaw`; a compiled arm law plugs in the same way).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from uam_pin.types import (
+    CMD_TAU,
+    CMD_U,
+    ArmState,
+    reference_from_row,
+    state_from_row,
+    truth_from_row,
+)
+
+__all__ = ["KernelLaw", "PythonLaw", "vehicle_law", "PythonArmLaw", "arm_law"]
+
+
+def _x0_rows(controllers) -> np.ndarray:
+    rows = [np.asarray(c.x0(), dtype=float) for c in controllers]
+    sizes = {r.shape for r in rows}
+    if len(sizes) != 1:
+        raise ValueError(f"controllers of one batch must have one state size, got {sizes}")
+    return np.ascontiguousarray(np.stack(rows))
+
+
+class PythonLaw:
+    """Plain ``Controller`` objects, one per vehicle (module docstring).
+
+    Args:
+        controllers: K controllers (state feedback).
+        lyapunov_method: name of the method giving V (``"lyapunov"``, or e.g.
+            ``"lyapunov_inner"`` for IOABSC).
+    """
+
+    def __init__(self, controllers, lyapunov_method: str = "lyapunov"):
+        self.controllers = list(controllers)
+        self.needs_truth = any(getattr(c, "needs_truth", False) for c in self.controllers)
+        self._needs = [bool(getattr(c, "needs_truth", False)) for c in self.controllers]
+        self.lyapunov_method = lyapunov_method
+        self._has_lyapunov = [True] * len(self.controllers)
+        self._truths: list = [None] * len(self.controllers)  # alive while cached by id
+
+    def x0(self) -> np.ndarray:
+        return _x0_rows(self.controllers)
+
+    def evaluate(self, t, XC, Y, REF, TR, CMD, XCD, active) -> None:
+        for k, c in enumerate(self.controllers):
+            if not active[k]:
+                continue
+            xc = XC[k].copy()
+            y, r = state_from_row(Y[k]), reference_from_row(REF[k])
+            truth = None
+            if self._needs[k]:
+                truth = self._truths[k] = truth_from_row(TR[k])
+            cmd = c.output(t, xc, y, r, truth)
+            XCD[k] = c.derivative(t, xc, y, r, truth)
+            CMD[k, CMD_U] = float(cmd.u)
+            CMD[k, CMD_TAU : CMD_TAU + 3] = cmd.tau_frd
+
+    def evaluate_force(self, t, XC, Y, REF, F, active) -> None:
+        """The force command ``force_command(t, xc, y, r)`` (NED) of inner-outer laws."""
+        for k, c in enumerate(self.controllers):
+            if active[k]:
+                F[k] = c.force_command(t, XC[k].copy(), state_from_row(Y[k]),
+                                       reference_from_row(REF[k]))  # fmt: skip
+
+    def derivative(self, t, XC, Y, REF, TR, XCD, active) -> None:
+        """Only the state derivatives (force mode)."""
+        for k, c in enumerate(self.controllers):
+            if active[k]:
+                truth = truth_from_row(TR[k]) if self._needs[k] else None
+                XCD[k] = c.derivative(t, XC[k].copy(), state_from_row(Y[k]),
+                                      reference_from_row(REF[k]), truth)  # fmt: skip
+
+    def project(self, t, XC, active) -> None:
+        for k, c in enumerate(self.controllers):
+            if active[k]:
+                XC[k] = c.post_step(t, XC[k].copy())
+
+    def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
+        """OUT[k] = V of vehicle k (NaN where the controller has none)."""
+        for k, c in enumerate(self.controllers):
+            if not active[k]:
+                continue
+            OUT[k] = math.nan
+            fn = getattr(c, self.lyapunov_method, None)
+            if fn is None or not self._has_lyapunov[k]:
+                continue
+            try:
+                OUT[k] = float(fn(t, XC[k].copy(), state_from_row(Y[k]),
+                                  reference_from_row(REF[k]), truth_from_row(TR[k])))  # fmt: skip
+            except NotImplementedError:
+                self._has_lyapunov[k] = False
+
+    def estimates(self, k: int, xc_hist: np.ndarray) -> dict[str, np.ndarray]:
+        """Named estimates of vehicle k along its recorded states (N, n_xc)."""
+        return _estimates_per_sample(self.controllers[k], xc_hist)
+
+
+class KernelLaw(PythonLaw):
+    """``KernelController``\\ s of one class: their compiled batch law (module docstring).
+
+    ``force_command``, ``estimates`` and Lyapunov functions other than the kernel's go
+    through the objects, vehicle by vehicle (they are not in the hot loop).
+    """
+
+    def __init__(self, controllers, lyapunov_method: str = "lyapunov"):
+        super().__init__(controllers, lyapunov_method)
+        keys = {c.batch_key() for c in self.controllers}
+        if len(keys) != 1:
+            raise ValueError(f"one kernel law per batch, got {sorted(keys)}")
+        self.law = self.controllers[0].batch_law()
+        self.P = np.ascontiguousarray(np.stack([c.params() for c in self.controllers]))
+
+    def evaluate(self, t, XC, Y, REF, TR, CMD, XCD, active) -> None:
+        self.law.evaluate(float(t), XC, Y, REF, TR, self.P, CMD, XCD, active)
+
+    def project(self, t, XC, active) -> None:
+        if self.law.project is not None:
+            self.law.project(float(t), XC, self.P, active)
+
+    def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
+        if self.law.lyapunov is not None and self.lyapunov_method == "lyapunov":
+            self.law.lyapunov(float(t), XC, Y, REF, TR, self.P, OUT, active)
+        else:
+            super().lyapunov(t, XC, Y, REF, TR, OUT, active)
+
+
+def vehicle_law(controllers, lyapunov_method: str = "lyapunov"):
+    """:class:`KernelLaw` when every controller is a ``KernelController`` of one kind,
+    else :class:`PythonLaw`."""
+    from controllers.base import KernelController
+
+    controllers = list(controllers)
+    if all(isinstance(c, KernelController) for c in controllers):
+        if len({c.batch_key() for c in controllers}) == 1:
+            return KernelLaw(controllers, lyapunov_method)
+    return PythonLaw(controllers, lyapunov_method)
+
+
+def _estimates_per_sample(controller, xc_hist: np.ndarray) -> dict[str, np.ndarray]:
+    """``controller.estimates(xc)`` at every recorded state, stacked as the old recorder
+    did (NaN-filled arrays of the first sample's shapes)."""
+    n = xc_hist.shape[0]
+    out: dict[str, np.ndarray] = {}
+    for i in range(n):
+        for name, value in controller.estimates(xc_hist[i].copy()).items():
+            value = np.asarray(value, float)
+            if name not in out:
+                out[name] = np.full((n, *value.shape), np.nan)
+            out[name][i] = value
+    return out
+
+
+class PythonArmLaw:
+    """Arm joint controllers with the ``ArmPID`` interface, vehicle by vehicle.
+
+    ``output(t, xa, ArmState, aref)`` and ``derivative`` with ``aref = (alpha_d,
+    alpha_d_dot, alpha_d_ddot)``; ``post_step(t, xa)``. None (no arm controller)
+    gives zero torques.
+    """
+
+    def __init__(self, controllers, n_arm: int, nq_base: int = 7, nv_base: int = 6):
+        self.controllers = list(controllers)
+        self.n_arm = int(n_arm)
+        self.iq, self.iv = nq_base, nv_base
+
+    def x0(self) -> np.ndarray:
+        rows = [np.zeros(0) if c is None else np.asarray(c.x0(), float)
+                for c in self.controllers]  # fmt: skip
+        if len({r.shape for r in rows}) != 1:
+            raise ValueError("arm controllers of one batch must have one state size")
+        return np.ascontiguousarray(np.stack(rows))
+
+    def evaluate(self, t, XA, Q, V, AREF, TARM, XAD, active) -> None:
+        n = self.n_arm
+        for k, c in enumerate(self.controllers):
+            if not active[k]:
+                continue
+            if c is None or n == 0:
+                TARM[k] = 0.0
+                XAD[k] = 0.0
+                continue
+            state = ArmState(alpha=Q[k, self.iq :].copy(), alpha_dot=V[k, self.iv :].copy())
+            aref = (AREF[k, 0:n].copy(), AREF[k, n : 2 * n].copy(), AREF[k, 2 * n : 3 * n].copy())
+            xa = XA[k].copy()
+            TARM[k] = np.asarray(c.output(t, xa, state, aref), float)
+            XAD[k] = c.derivative(t, xa, state, aref)
+
+    def project(self, t, XA, active) -> None:
+        for k, c in enumerate(self.controllers):
+            if active[k] and c is not None and XA.shape[1]:
+                XA[k] = c.post_step(t, XA[k].copy())
+
+
+def arm_law(controllers, n_arm: int):
+    """The arm law of a batch (compiled arm laws plug in here)."""
+    return PythonArmLaw(controllers, n_arm)
