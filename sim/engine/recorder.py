@@ -2,9 +2,10 @@
 
 One float64 buffer ``REC`` (n_out, K, width) holds every recorded field of every
 vehicle; a field is a column range (its offset in ``offsets``), named and shaped by
-a :class:`Field`. Compiled record kernels write one sample of every vehicle at once;
-nothing in the hot loop appends to a list. ``REC`` is made with ``np.zeros``, so the
-operating system hands out its pages only as samples are written.
+a :class:`Field`; the time ``t`` of the samples is shared by the batch. Compiled
+record kernels write one sample of every vehicle at once; nothing in the hot loop
+appends to a list. ``REC`` is made with ``np.zeros``, so the operating system hands
+out its pages only as samples are written.
 
 :meth:`Recorder.case_arrays` cuts one vehicle's slice out as the dict of arrays of a
 ``result.npz`` (the names and shapes of today's run folders).
@@ -50,6 +51,8 @@ class Recorder:
         self.slices: dict[str, tuple[int, int]] = {}
         off = 0
         for f in self.fields:
+            if f.name == "t":  # the time grid is shared: ``self.t``
+                continue
             self.slices[f.name] = (off, off + f.size)
             if f.name in ids:
                 self.offsets[ids[f.name]] = off
@@ -63,7 +66,7 @@ class Recorder:
     @staticmethod
     def bytes_per_sample(fields: list[Field]) -> int:
         """Memory of one vehicle's sample [bytes]."""
-        return 8 * sum(f.size for f in fields)
+        return 8 * sum(f.size for f in fields if f.name != "t")
 
     def advance(self, t: float, active: np.ndarray) -> None:
         """Close sample i at time t for the active vehicles."""
