@@ -35,7 +35,7 @@ from sim.engine.loop import Timing, run_loop
 from sim.engine.recorder import Recorder
 from sim.engine.status import RunStatus
 
-__all__ = ["CaseResult", "BatchResult", "run_batch", "build_case", "timing_of",
+__all__ = ["CaseResult", "BatchResult", "run_batch", "run_cases", "build_case", "timing_of",
            "split_key", "MAX_RECORD_BYTES"]  # fmt: skip
 
 #: Default bound on the recording of one chunk [bytes].
@@ -55,6 +55,7 @@ class CaseResult:
     wall_time_s: float  # of the chunk it ran in
     index: int = 0
     batch_size: int = 1  # vehicles of that chunk
+    model_groups: int = 1  # the most model groups of its chunk at one time
     setup: object = None  # the UamCase it was built into
 
 
@@ -173,22 +174,43 @@ def run_batch(
         chunk = max(1, int(max_record_bytes // per_vehicle))
         for a in range(0, len(idx), chunk):
             part = idx[a : a + chunk]
-            system = UamClosedLoop(
+            results = run_cases(
                 [cases[i] for i in part], timing, mode=cfg0["mode"],
                 integrator=cfg0["integrator"], control_dt=float(cfg0["control_dt"]),
-                record_truth=record_truth, n_threads=n_threads,
+                record_truth=record_truth, n_threads=n_threads, progress=progress, live=live,
             )  # fmt: skip
-            res = run_loop(system, timing, progress=progress, live=live)
-            for j, i in enumerate(part):
-                case = CaseResult(
-                    arrays=system.case_arrays(j), status=res.status[j], reason=res.reason[j],
-                    t_end=float(res.t_end[j]), steps=int(res.steps[j]), events=res.events[j],
-                    wall_time_s=res.wall_time_s, index=i, batch_size=len(part),
-                    setup=cases[i],
-                )  # fmt: skip
+            for i, case in zip(part, results, strict=True):
+                case.index = i
                 if sink is not None:
                     sink(i, case)
                 else:
                     out[i] = case
-            del system
+            del results
     return BatchResult(out, time.perf_counter() - started, list(groups.values()))
+
+
+def run_cases(cases: list[UamCase], timing: Timing, *, mode="sampled", integrator="rk4",
+              control_dt=None, record_truth=True, n_threads=1, progress=None,
+              live=None) -> list[CaseResult]:  # fmt: skip
+    """One lockstep batch of prepared vehicles (``run_batch`` builds and splits them).
+
+    Args:
+        cases: the vehicles (``UamCase``), all able to share ``timing``, mode and
+            integrator (``split_key``).
+        control_dt: the controller period [s] (default dt).
+    """
+    system = UamClosedLoop(
+        list(cases), timing, mode=mode, integrator=integrator, control_dt=control_dt,
+        record_truth=record_truth, n_threads=n_threads,
+    )  # fmt: skip
+    res = run_loop(system, timing, progress=progress, live=live)
+    n_groups = system.plant.max_groups
+    return [
+        CaseResult(
+            arrays=system.case_arrays(j), status=res.status[j], reason=res.reason[j],
+            t_end=float(res.t_end[j]), steps=int(res.steps[j]), events=res.events[j],
+            wall_time_s=res.wall_time_s, index=j, batch_size=system.K, model_groups=n_groups,
+            setup=cases[j],
+        )  # fmt: skip
+        for j in range(system.K)
+    ]

@@ -242,6 +242,7 @@ class MultibodyPlant:
             g.set_members(idx)
             if idx:
                 self.active_groups.append(g)
+        self.max_groups = max(getattr(self, "max_groups", 0), len(self.active_groups))
 
     @property
     def n_groups(self) -> int:
