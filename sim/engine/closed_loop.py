@@ -46,6 +46,7 @@ from sim.engine.multibody import (
     finish_kernel,
     input_size,
     stage_kernel,
+    tau_row,
 )
 from sim.engine.providers import ArmReferenceRows, DisturbanceRows, MixerRows, ReferenceRows
 from sim.engine.recorder import Field, Recorder
@@ -142,15 +143,17 @@ def _put(row, off, src):
 
 
 @njit(cache=True)
-def record_kernel(i, REC, OFF, Q, V, Y, REF, CMD, IN, ROT, AREF, TR, LYA, A, EE, PAY, XC,
-                  active):  # fmt: skip
-    """Sample i of every active vehicle into REC (field offsets OFF, -1: not recorded)."""
+def record_kernel(i, REC, OFF, N_REC, Q, V, Y, REF, CMD, IN, ROT, AREF, TR, LYA, A, EE, PAY,
+                  XC, active):  # fmt: skip
+    """Sample i of every active vehicle into REC (field offsets OFF, -1: not recorded);
+    N_REC[k] = i + 1 (samples recorded)."""
     nq, nv = Q.shape[1], V.shape[1]
     n_arm = nv - 6
     n_rot = (ROT.shape[1] - 1) // 2
     for k in range(Q.shape[0]):
         if not active[k]:
             continue
+        N_REC[k] = i + 1
         r = REC[i, k]
         q, v, y, a = Q[k], V[k], Y[k], A[k]
         _put(r, OFF[F_Q], q)
@@ -201,6 +204,19 @@ def record_kernel(i, REC, OFF, Q, V, Y, REF, CMD, IN, ROT, AREF, TR, LYA, A, EE,
         if OFF[F_PAYA] >= 0:
             r[OFF[F_PAYA]] = PAY[k, 7]
         _put(r, OFF[F_XC], XC[k])
+
+
+@njit(cache=True)
+def sampled_update(h, XC, XCD, XA, XAD, Q, IN, TAU, active):
+    """After a sampled control step: XC += h XCD, XA += h XAD (forward Euler at the
+    control period) and the generalized force of the new inputs at Q (RK4 stage 1)."""
+    for k in range(Q.shape[0]):
+        if active[k]:
+            for i in range(XC.shape[1]):
+                XC[k, i] = XC[k, i] + h * XCD[k, i]
+            for i in range(XA.shape[1]):
+                XA[k, i] = XA[k, i] + h * XAD[k, i]
+            tau_row(Q[k], IN[k], TAU[k])
 
 
 def _event_step(t_event: float, dt: float, n_steps: int) -> int | None:
@@ -266,7 +282,7 @@ class UamClosedLoop:
         self.WEXT = self.IN[:, IN_WEXT : IN_WEXT + 6]
         self.TARM = self.IN[:, IN_ARM:]
         self.ROT = z((K, self.mixer.rot_size))
-        self.TAU, self.A, self.ZERO_A = z((K, nv)), z((K, nv)), z((K, nv))
+        self.TAU, self.A, self.ZERO_A = z((K, nv)), p.accel_buffer(), z((K, nv))
         self.QS, self.VS, self.W = z((K, nq)), z((K, nv)), z((K, p.n_ws))
         self.XCS, self.XCSUM = z((K, n_xc)), z((K, n_xc))
         self.XAS, self.XASUM = z((K, n_xa)), z((K, n_xa))
@@ -300,15 +316,37 @@ class UamClosedLoop:
         self._any_fk = any(self._fk)
         self._y_t = math.nan  # Y (and REF, AREF) hold the state at this time
         self._stage1 = False  # A holds a(t, Q, V) with this step's inputs
+        self._tv = p.time_varying or self.dist.any_varying  # inputs or models vary with t
+        # the arguments of the hot calls, once (the arrays live as long as the system)
+        common = (p.layout, p.nxi)
+        self._tau_args = {
+            id(self.Q): (1, self.dt, *common, self.Q, self.V, self.A, self.W, self.QS, self.VS,
+                         self.IN, self.TAU, self.active),
+            id(self.QS): (1, self.dt, *common, self.QS, self.VS, self.A, self.W, self.QS,
+                          self.VS, self.IN, self.TAU, self.active),
+        }  # fmt: skip
+        self._aba = {id(self.Q): p.bind_aba(self.Q, self.V, self.TAU, self.A),
+                     id(self.QS): p.bind_aba(self.QS, self.VS, self.TAU, self.A)}  # fmt: skip
+        self._stage_args = [(s, self.dt, *common, self.Q, self.V, self.A, self.W, self.QS,
+                             self.VS, self.IN, self.TAU, self.active)
+                            for s in (2, 3, 4)]  # fmt: skip
+        self._finish_args = (self.euler, self.dt, *common, self.Q, self.V, self.A, self.W,
+                             self.VS, self.XC, self.BOUNDS, self.CODE, self.active)  # fmt: skip
+        self._update_args = (self.control_dt, self.XC, self.XCD, self.XA, self.XAD, self.Q,
+                             self.IN, self.TAU, self.active)  # fmt: skip
+        self._tau1 = False  # TAU holds the stage-1 force at (Q, inputs of now)
+        self.dist.fill(0.0, self.WEXT, self.active)  # the constant wrenches, once
 
     # ---------------------------------------------------------------- pieces
     def _accel(self, t, Q, V) -> None:
         """A = a(t, Q, V) with the held inputs (the disturbance and models at t)."""
-        self.dist.fill(t, self.WEXT, self.active)
-        self.plant.apply_time(t)
-        stage_kernel(1, self.dt, self.plant.layout, self.plant.nxi, Q, V, self.A, self.W,
-                     self.QS, self.VS, self.IN, self.TAU, self.active)  # fmt: skip
-        self.plant.aba(Q, V, self.TAU, self.A)
+        if self._tv:
+            self.dist.fill(t, self.WEXT, self.active)
+            self.plant.apply_time(t)
+        if not (self._tau1 and Q is self.Q):
+            stage_kernel(*self._tau_args[id(Q)])  # Q is self.Q or self.QS
+        self._tau1 = False
+        self._aba[id(Q)]()
 
     def _truth(self, t, A, TR) -> None:
         """TR = truth at (t, Q, V, A) (models and external wrench at t)."""
@@ -362,11 +400,10 @@ class UamClosedLoop:
         if self.continuous and self.needs_truth:
             self.IN_CTRL[:] = self.IN  # the stages overwrite the inputs
         if update and not self.continuous:
-            h = self.control_dt
-            z_euler(h, self.XC, self.XCD, active)
+            sampled_update(*self._update_args)
+            self._tau1 = not self._tv  # TAU holds the stage-1 force (inputs of now)
             self.law.project(t, self.XC, active)
             if self.XA.shape[1]:
-                z_euler(h, self.XA, self.XAD, active)
                 self.arm.project(t, self.XA, active)
 
     def record(self, t: float) -> None:
@@ -387,29 +424,28 @@ class UamClosedLoop:
         if self._any_fk:
             self._kinematics()
         rec = self.recorder
-        record_kernel(rec.i, rec.REC, rec.offsets, self.Q, self.V, self.Y, self.REF, self.CMD,
-                      self.IN, self.ROT, self.AREF, self.TR, self.LYA, self.A, self.EE,
+        record_kernel(rec.i, rec.REC, rec.offsets, rec.n_rec, self.Q, self.V, self.Y, self.REF,
+                      self.CMD, self.IN, self.ROT, self.AREF, self.TR, self.LYA, self.A, self.EE,
                       self.PAY, self.XC, active)  # fmt: skip
-        rec.advance(t, active)
+        rec.advance(t)
 
     def step(self, k: int, t: float):
         """One physics step of every active vehicle; returns the divergence codes."""
         if self.continuous:
             return self._continuous_step(t)
-        p, dt, active = self.plant, self.dt, self.active
         if not self._stage1:
             self._accel(t, self.Q, self.V)
         if not self.euler:
-            for s in (2, 3, 4):
-                ts = t + stage_h(s, dt)
-                self.dist.fill(ts, self.WEXT, active)
-                p.apply_time(ts)
-                stage_kernel(s, dt, p.layout, p.nxi, self.Q, self.V, self.A, self.W, self.QS,
-                             self.VS, self.IN, self.TAU, active)  # fmt: skip
-                p.aba(self.QS, self.VS, self.TAU, self.A)
-        finish_kernel(self.euler, dt, p.layout, p.nxi, self.Q, self.V, self.A, self.W, self.VS,
-                      self.XC, self.BOUNDS, self.CODE, active)  # fmt: skip
-        return self.CODE
+            aba = self._aba[id(self.QS)]
+            for args in self._stage_args:
+                if self._tv:
+                    ts = t + stage_h(args[0], self.dt)
+                    self.dist.fill(ts, self.WEXT, self.active)
+                    self.plant.apply_time(ts)
+                stage_kernel(*args)
+                aba()
+        n_bad = finish_kernel(*self._finish_args)
+        return self.CODE if n_bad else None
 
     def _continuous_step(self, t: float):
         p, dt, active = self.plant, self.dt, self.active
@@ -429,9 +465,8 @@ class UamClosedLoop:
                 self._observe(ts, self.QS, self.VS)
                 self._laws(ts, self.QS, self.VS, self.XCS, self.XAS, self.TR_last, False)
                 self._accel(ts, self.QS, self.VS)
-        finish_kernel(self.euler, dt, p.layout, p.nxi, self.Q, self.V, self.A, self.W, self.VS,
-                      self.XC, self.BOUNDS, self.CODE, active)  # fmt: skip
-        ok = active & (self.CODE == 0)
+        n_bad = finish_kernel(*self._finish_args)
+        ok = active & (self.CODE == 0) if n_bad else active
         if self.euler:
             z_euler(dt, self.XC, self.XCD, ok)
             z_euler(dt, self.XA, self.XAD, ok)
@@ -441,7 +476,7 @@ class UamClosedLoop:
         self.law.project(t + dt, self.XC, ok)
         if self.XA.shape[1]:
             self.arm.project(t + dt, self.XA, ok)
-        return self.CODE
+        return self.CODE if n_bad else None
 
     def after_step(self, k: int, t: float) -> None:
         """The oracle's truth of the new state (one sample old at the next control)."""

@@ -6,7 +6,8 @@ state rows ``Y``, the references ``REF`` and (oracles only) the truth ``TR``:
 
 - :class:`KernelLaw`: the controllers are ``controllers.base.KernelController``\\ s of
   one class; their compiled ``batch_law()`` runs once for the whole batch, with the
-  per-vehicle parameter rows stacked (K different gain sets);
+  per-vehicle parameter rows stacked (K different gain sets); its ``estimates`` takes
+  the whole recorded history (N, n_xc) at once;
 - :class:`PythonLaw`: any ``controllers.base.Controller`` written in plain Python,
   run vehicle by vehicle through ``output``, ``derivative`` and ``post_step`` on the
   ``VehicleState``/``Reference``/``Truth`` objects of the rows. Slower, and nothing
@@ -143,6 +144,19 @@ class KernelLaw(PythonLaw):
             self.law.lyapunov(float(t), XC, Y, REF, TR, self.P, OUT, active)
         else:
             super().lyapunov(t, XC, Y, REF, TR, OUT, active)
+
+    def estimates(self, k: int, xc_hist: np.ndarray) -> dict[str, np.ndarray]:
+        """A kernel controller's ``estimates`` takes the whole history (N, n_xc)."""
+        n = xc_hist.shape[0]
+        out = self.controllers[k].estimates(np.ascontiguousarray(xc_hist))
+        for name, value in out.items():
+            if np.shape(value)[:1] != (n,):
+                raise ValueError(
+                    f"{self.controllers[k].name}.estimates: {name!r} has shape "
+                    f"{np.shape(value)} for (N, n_xc) = {xc_hist.shape}; a KernelController's "
+                    "estimates must accept a history and keep its leading axis"
+                )
+        return {name: np.asarray(value, dtype=float) for name, value in out.items()}
 
 
 def vehicle_law(controllers, lyapunov_method: str = "lyapunov"):

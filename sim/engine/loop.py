@@ -15,7 +15,7 @@ decides *when* things happen, the system *how*:
         the stop flag (or Ctrl-C): every running vehicle -> interrupted
         codes = system.step(k, t)                 RK4 or semi-implicit Euler
         a vehicle with a code != 0 is diverged: frozen (active = False), its time
-        and reason kept; the others go on
+        and reason kept; the others go on (codes is None: none diverged)
         system.after_step(k, t)
 
 and at the end ``system.final_codes()`` on the last state. ``system.active`` (K,)
@@ -114,10 +114,10 @@ def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome
             if stop_requested():
                 raise _Stop
             codes = system.step(k, t)
-            if codes is not None:
+            if codes is not None:  # some vehicle diverged
                 freeze(codes, t, k)
-            if not active.any():
-                break
+                if not active.any():
+                    break
             system.after_step(k, t)
     except (KeyboardInterrupt, _Stop):
         for j in range(K):

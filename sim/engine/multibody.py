@@ -31,6 +31,7 @@ and the arm joint torques.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import math
 
@@ -48,7 +49,7 @@ from uam_pin.errors import InputError
 from uam_pin.jit import njit
 from uam_pin.model import base_wrench_row, coupling_rows, mass_rows
 
-__all__ = ["MultibodyPlant", "IN_CMD", "IN_WEXT", "IN_ARM", "input_size"]
+__all__ = ["MultibodyPlant", "IN_CMD", "IN_WEXT", "IN_ARM", "input_size", "tau_row"]
 
 #: Columns of a plant input row: realized [u, tau_frd] (4), [f_ext_ned, tau_ext_frd] (6),
 #: arm joint torques (n_arm).
@@ -66,7 +67,7 @@ def input_size(n_arm: int) -> int:
 
 # ------------------------------------------------------------------------- kernels
 @njit(cache=True)
-def _tau_row(q, inp, tau):
+def tau_row(q, inp, tau):
     """Generalized force: the base wrench of (u, tau_frd, f_ext, tau_ext) and the arm."""
     base_wrench_row(
         inp[IN_CMD], inp[IN_CMD + 1 : IN_CMD + 4], inp[IN_WEXT : IN_WEXT + 3],
@@ -83,10 +84,10 @@ def stage_kernel(s, dt, layout, nxi, Q, V, A, W, QS, VS, IN, TAU, active):
     for k in range(Q.shape[0]):
         if active[k]:
             if s == 1:
-                _tau_row(Q[k], IN[k], TAU[k])
+                tau_row(Q[k], IN[k], TAU[k])
             else:
                 rk4_prepare_row(s, dt, layout, nxi, Q[k], V[k], A[k], W[k], QS[k], VS[k])
-                _tau_row(QS[k], IN[k], TAU[k])
+                tau_row(QS[k], IN[k], TAU[k])
 
 
 @njit(cache=True)
@@ -113,16 +114,21 @@ def check_row(q, v, xc, max_position_m, cos_max_tilt):
 @njit(cache=True)
 def finish_kernel(euler, dt, layout, nxi, Q, V, A, W, VS, XC, BOUNDS, CODE, active):
     """Check each vehicle at the step start (``check_row`` into CODE; a diverged one is
-    not stepped) and finish its RK4 (or semi-implicit Euler) step in place."""
+    not stepped) and finish its RK4 (or semi-implicit Euler) step in place. Returns the
+    number of vehicles found diverged."""
+    n_bad = 0
     for k in range(Q.shape[0]):
         if active[k]:
             code = check_row(Q[k], V[k], XC[k], BOUNDS[k, 0], BOUNDS[k, 1])
             CODE[k] = code
-            if code == 0:
+            if code != 0:
+                n_bad += 1
+            else:
                 if euler:
                     euler_finish_row(dt, layout, nxi, Q[k], V[k], A[k], W[k])
                 else:
                     rk4_finish_row(dt, layout, nxi, Q[k], V[k], A[k], W[k], VS[k])
+    return n_bad
 
 
 @njit(cache=True)
@@ -210,6 +216,37 @@ class MultibodyPlant:
             self.group_of[k] = self._group(k, None)
         self._refresh_members()
         self._ee_data: dict[str, tuple] = {}
+        # K = 1: one Data for every model the vehicle takes, whose ddq is the plant's A
+        self._data1 = self.group_of[0].data0 if self.K == 1 else None
+        self._bound: list[tuple[list, tuple]] = []
+
+    def bind_aba(self, Q, V, TAU, A):
+        """A callable without arguments that runs :meth:`aba` on these arrays (no
+        per-call argument handling; for K = 1, ``pin.aba`` on prebuilt row views)."""
+        holder: list = [None]
+        self._bound.append((holder, (Q, V, TAU, A)))
+        self._rebind()
+        return lambda: holder[0]()
+
+    def _rebind(self) -> None:
+        for holder, (Q, V, TAU, A) in self._bound:
+            if self._data1 is not None:
+                holder[0] = functools.partial(pin.aba, self.group_of[0].model0, self._data1,
+                                              Q[0], V[0], TAU[0], _WORLD)  # fmt: skip
+            else:
+                holder[0] = functools.partial(self.aba, Q, V, TAU, A)
+
+    def accel_buffer(self) -> np.ndarray:
+        """The (K, nv) array :meth:`aba` writes. For K = 1 it is Pinocchio's own
+        ``data.ddq``, so the ABA result needs no copy."""
+        if self._data1 is not None:
+            return self._data1.ddq.reshape(1, self.nv)
+        return np.zeros((self.K, self.nv))
+
+    @property
+    def time_varying(self) -> bool:
+        """Whether some vehicle's model changes with time (eq. 4.30)."""
+        return any(g.mass_factor is not None for g in self._groups.values())
 
     # ---------------------------------------------------------------- groups
     def _group_key(self, k: int, payload) -> tuple:
@@ -243,6 +280,8 @@ class MultibodyPlant:
             if idx:
                 self.active_groups.append(g)
         self.max_groups = max(getattr(self, "max_groups", 0), len(self.active_groups))
+        if getattr(self, "_bound", None):
+            self._rebind()
 
     @property
     def n_groups(self) -> int:
@@ -256,7 +295,11 @@ class MultibodyPlant:
             g.apply_mass_factor(t)
 
     def aba(self, Q, V, TAU, A) -> None:
-        """A = ABA(Q, V, TAU) (WORLD) for every vehicle, group by group."""
+        """A = ABA(Q, V, TAU) (WORLD) for every vehicle, group by group (A from
+        :meth:`accel_buffer`)."""
+        if self._data1 is not None:  # writes A through data.ddq
+            pin.aba(self.group_of[0].model0, self._data1, Q[0], V[0], TAU[0], _WORLD)
+            return
         for g in self.active_groups:
             m = g.members
             if m.size == 1:
@@ -275,9 +318,10 @@ class MultibodyPlant:
         external wrench WEXT (K, 6); MASS (K, 7) and RNEA (K, nv) are work arrays."""
         for g in self.active_groups:
             m = g.members
+            data = g.data0 if self._data1 is None else self._data1
             if m.size == 1:
                 k = int(m[0])
-                RNEA[k] = pin.rnea(g.model0, g.data0, Q[k], V[k], A[k])
+                RNEA[k] = pin.rnea(g.model0, data, Q[k], V[k], A[k])
             elif g.span is not None:
                 s = g.span
                 pin.rneaInParallel(self.n_threads, g.pool, Q[s].T, V[s].T, A[s].T, RNEA[s].T)
@@ -287,13 +331,13 @@ class MultibodyPlant:
                 RNEA[m] = Rg
             for k in m.tolist():
                 if active[k]:
-                    MASS[k] = mass_rows(pin.crba(g.model0, g.data0, Q[k]))
+                    MASS[k] = mass_rows(pin.crba(g.model0, data, Q[k]))
         coupling_rows(Q, V, A, RNEA, MASS, WEXT, TR, active)
 
     def mass_matrix(self, k: int, q) -> np.ndarray:
         """The full (symmetric) mass matrix of vehicle k's present model."""
         g = self.group_of[k]
-        M = pin.crba(g.model0, g.data0, q)
+        M = pin.crba(g.model0, g.data0 if self._data1 is None else self._data1, q)
         return np.triu(M) + np.triu(M, 1).T
 
     # ---------------------------------------------------------------- payload

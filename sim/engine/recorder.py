@@ -68,10 +68,12 @@ class Recorder:
         """Memory of one vehicle's sample [bytes]."""
         return 8 * sum(f.size for f in fields if f.name != "t")
 
-    def advance(self, t: float, active: np.ndarray) -> None:
-        """Close sample i at time t for the active vehicles."""
+    def advance(self, t: float, active: np.ndarray | None = None) -> None:
+        """Close sample i at time t (``n_rec`` of the active vehicles = i + 1, unless the
+        record kernel already set it: ``active`` None)."""
         self.t[self.i] = t
-        self.n_rec[active] = self.i + 1
+        if active is not None:
+            self.n_rec[active] = self.i + 1
         self.i += 1
 
     def column(self, k: int, name: str) -> np.ndarray:

@@ -252,7 +252,9 @@ def rigid_after_step(Q, active):
 
 @njit(cache=True)
 def finite_codes(Q, V, XC, force_mode, CODE, active):
-    """1 where p, R (or v in force mode) or xc is no longer finite, else 0."""
+    """1 where p, R (or v in force mode) or xc is no longer finite, else 0; returns the
+    number of such vehicles."""
+    n_bad = 0
     for k in range(Q.shape[0]):
         if not active[k]:
             continue
@@ -265,6 +267,8 @@ def finite_codes(Q, V, XC, force_mode, CODE, active):
         for i in range(XC.shape[1]):
             s += XC[k, i]
         CODE[k] = 0 if math.isfinite(s) else 1
+        n_bad += CODE[k]
+    return n_bad
 
 
 @njit(cache=True)
@@ -438,8 +442,8 @@ class RigidClosedLoop:
             self._evaluate(ts, self.QS, self.VS, self.XCS)
         rk4_finish(dt, self.layout, self.nxi, self.Q, self.V, self.A, self.W, self.VS, active)
         z_finish(dt, self.XC, self.XCD, self.XCSUM, active)
-        finite_codes(self.Q, self.V, self.XC, self.force, self.CODE, active)
-        return self.CODE
+        n_bad = finite_codes(self.Q, self.V, self.XC, self.force, self.CODE, active)
+        return self.CODE if n_bad else None
 
     def after_step(self, k, t) -> None:
         if not self.force:

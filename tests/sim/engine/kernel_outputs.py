@@ -102,6 +102,11 @@ def main(out_path: str) -> None:
         out[f"mb_finish_{euler}"] = np.concatenate([Qc, Vc, CODE[:, None]], axis=1)
     multibody.check_kernel(Q, V, XC, BOUNDS, CODE, act)
     out["mb_check"] = CODE.copy()
+    # the sampled update
+    XCu, XAu, TAUu = XC.copy(), rng.normal(size=(K, 2)), np.zeros((K, nv))
+    closed_loop.sampled_update(1e-3, XCu, rng.normal(size=(K, 4)), XAu,
+                               rng.normal(size=(K, 2)), Q, IN, TAUu, act)  # fmt: skip
+    out["sampled_update"] = np.concatenate([XCu, XAu, TAUu], axis=1)
     # the record kernel
     fields = closed_loop.result_fields(nq, nv, 4, XC.shape[1], payload=True)
     from sim.engine.recorder import Recorder
@@ -110,7 +115,8 @@ def main(out_path: str) -> None:
     args = (Q, V, Y, rng.normal(size=(K, REF_SIZE)), CMD, IN, rng.normal(size=(K, 9)),
             rng.normal(size=(K, 6)), TR, rng.normal(size=K), A, rng.normal(size=(K, 3)),
             rng.normal(size=(K, 8)), XC, act)  # fmt: skip
-    closed_loop.record_kernel(1, rec.REC, rec.offsets, *args)
+    closed_loop.record_kernel(1, rec.REC, rec.offsets, rec.n_rec, *args)
+    out["n_rec"] = rec.n_rec
     out["record"] = rec.REC
     # rigid kernels
     QR[:, 3:12] = (np.eye(3) + 0.01 * rng.normal(size=(3, 3))).reshape(9)

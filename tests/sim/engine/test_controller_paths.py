@@ -96,8 +96,8 @@ class ToyKernel(KernelController):
     def x0(self):
         return np.zeros(1)
 
-    def estimates(self, xc):
-        return {"ez_integral": np.array(xc[0])}
+    def estimates(self, xc):  # (n_xc,) or a history (N, n_xc), as KernelControllers take
+        return {"ez_integral": np.asarray(xc, dtype=float)[..., 0]}
 
 
 class PlainView(Controller):
