@@ -12,7 +12,8 @@ decides *when* things happen, the system *how*:
             system.control(t, update = k < n_steps)
         record step (k % out_every == 0): system.record(t)
         k == n_steps: done
-        the stop flag (or Ctrl-C): every running vehicle -> interrupted
+        a stop request (``STOP``, set by a signal handler): every running vehicle ->
+        interrupted
         codes = system.step(k, t)                 RK4 or semi-implicit Euler
         a vehicle with a code != 0 is diverged: frozen (active = False), its time
         and reason kept; the others go on (codes is None: none diverged)
@@ -31,7 +32,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim.engine.status import RunStatus, clear_stop, stop_requested
+from sim.engine.status import STOP, RunStatus
 
 __all__ = ["Timing", "LoopOutcome", "run_loop"]
 
@@ -63,10 +64,6 @@ class LoopOutcome:
     events: list[list[dict]] = field(default_factory=list)
 
 
-class _Stop(Exception):
-    pass
-
-
 def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome:
     """Step ``system`` over ``timing`` (module docstring).
 
@@ -85,9 +82,9 @@ def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome
     ce, oe = timing.ctrl_every, timing.out_every
     continuous = system.continuous
     report_every = max(1, n // 100)
-    clear_stop()
     started = time.perf_counter()
     k, t = 0, 0.0
+    stop_reason = ""
 
     def freeze(codes, when: float, at_step: int) -> None:
         for j in np.flatnonzero(codes).tolist():
@@ -111,20 +108,23 @@ def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome
                 break
             if progress is not None and k % report_every == 0:
                 progress(k / n)
-            if stop_requested():
-                raise _Stop
+            if STOP.signum:  # a signal asked to stop: end between two steps
+                stop_reason = STOP.describe()
+                break
             codes = system.step(k, t)
             if codes is not None:  # some vehicle diverged
                 freeze(codes, t, k)
                 if not active.any():
                     break
             system.after_step(k, t)
-    except (KeyboardInterrupt, _Stop):
+    except KeyboardInterrupt:  # no handler installed: Ctrl-C outside a kernel
+        stop_reason = "interrupted by SIGINT"
+    if stop_reason:
         for j in range(K):
             if active[j]:
                 active[j] = False
                 status[j] = RunStatus.INTERRUPTED
-                reason[j] = f"interrupted by the user at t = {t:.3f} s"
+                reason[j] = f"{stop_reason} at t = {t:.3f} s"
                 t_end[j], steps[j] = t, k
     wall = time.perf_counter() - started
     freeze(system.final_codes(), t, k)
