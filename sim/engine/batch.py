@@ -174,30 +174,33 @@ def run_batch(
         chunk = max(1, int(max_record_bytes // per_vehicle))
         for a in range(0, len(idx), chunk):
             part = idx[a : a + chunk]
-            results = run_cases(
+            def take(j, case, part=part):
+                case.index = part[j]
+                if sink is not None:
+                    sink(part[j], case)
+                else:
+                    out[part[j]] = case
+
+            run_cases(
                 [cases[i] for i in part], timing, mode=cfg0["mode"],
                 integrator=cfg0["integrator"], control_dt=float(cfg0["control_dt"]),
                 record_truth=record_truth, n_threads=n_threads, progress=progress, live=live,
+                sink=take,
             )  # fmt: skip
-            for i, case in zip(part, results, strict=True):
-                case.index = i
-                if sink is not None:
-                    sink(i, case)
-                else:
-                    out[i] = case
-            del results
     return BatchResult(out, time.perf_counter() - started, list(groups.values()))
 
 
 def run_cases(cases: list[UamCase], timing: Timing, *, mode="sampled", integrator="rk4",
               control_dt=None, record_truth=True, n_threads=1, progress=None,
-              live=None) -> list[CaseResult]:  # fmt: skip
+              live=None, sink=None) -> list[CaseResult]:  # fmt: skip
     """One lockstep batch of prepared vehicles (``run_batch`` builds and splits them).
 
     Args:
         cases: the vehicles (``UamCase``), all able to share ``timing``, mode and
             integrator (``split_key``).
         control_dt: the controller period [s] (default dt).
+        sink: optional callable(j, CaseResult): each case's arrays are cut out of the
+            recording and handed over one at a time (then the list returned is empty).
     """
     system = UamClosedLoop(
         list(cases), timing, mode=mode, integrator=integrator, control_dt=control_dt,
@@ -205,12 +208,16 @@ def run_cases(cases: list[UamCase], timing: Timing, *, mode="sampled", integrato
     )  # fmt: skip
     res = run_loop(system, timing, progress=progress, live=live)
     n_groups = system.plant.max_groups
-    return [
-        CaseResult(
+    out = []
+    for j in range(system.K):
+        case = CaseResult(
             arrays=system.case_arrays(j), status=res.status[j], reason=res.reason[j],
             t_end=float(res.t_end[j]), steps=int(res.steps[j]), events=res.events[j],
             wall_time_s=res.wall_time_s, index=j, batch_size=system.K, model_groups=n_groups,
             setup=cases[j],
         )  # fmt: skip
-        for j in range(system.K)
-    ]
+        if sink is None:
+            out.append(case)
+        else:
+            sink(j, case)
+    return out
