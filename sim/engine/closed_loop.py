@@ -44,6 +44,8 @@ from sim.engine.multibody import (
     MultibodyPlant,
     check_kernel,
     finish_kernel,
+    frame_chain,
+    frame_rows,
     input_size,
     stage_kernel,
     tau_row,
@@ -312,8 +314,22 @@ class UamClosedLoop:
             ee=any(e is not None for e in self._ee), payload=any(self._has_payload),
         )  # fmt: skip
         self.recorder = Recorder(self.fields, timing.n_out, K, _ID)
-        self._fk = [e is not None or hp for e, hp in zip(self._ee, self._has_payload, strict=True)]
-        self._any_fk = any(self._fk)
+        self._any_fk = any(e is not None for e in self._ee)
+        # compiled FK of the end effector, one chain per UAM; others by Pinocchio's FK
+        self.FRAME = z((K, 12))
+        chains: dict[str, list] = {}
+        self._fk_chains, self._fk_python = [], []
+        for j, c in enumerate(cases):
+            if self._ee[j] is None:
+                continue
+            key = c.uam.urdf
+            if key not in chains:
+                chains[key] = [frame_chain(c.uam.model, self._ee[j]), np.zeros(K, np.bool_)]
+            if chains[key][0] is None:
+                self._fk_python.append(j)
+            else:
+                chains[key][1][j] = True
+        self._fk_chains = [(chain, mask) for chain, mask in chains.values() if chain is not None]
         self._y_t = math.nan  # Y (and REF, AREF) hold the state at this time
         self._stage1 = False  # A holds a(t, Q, V) with this step's inputs
         self._tv = p.time_varying or self.dist.any_varying  # inputs or models vary with t
@@ -509,16 +525,23 @@ class UamClosedLoop:
         return pin.SE3ToXYZQUAT(oMf * pin.SE3(pl.com_rotation_in_ee, pl.com_in_ee))
 
     def _kinematics(self) -> None:
+        """The end effector's world position (and a held payload's pose) of each vehicle."""
+        active = self.active
+        for (chain, members) in self._fk_chains:
+            frame_rows(self.Q, *chain, self.FRAME, members & active)
+        for j in self._fk_python:
+            if active[j]:
+                oMf = self.plant.frame_placement(j, self.Q[j], self._ee[j])
+                self.FRAME[j, 0:3] = oMf.translation
+                self.FRAME[j, 3:12] = oMf.rotation.reshape(9)
+        self.EE[:] = self.FRAME[:, 0:3]
         for j in range(self.K):
-            if not (self.active[j] and self._fk[j]):
-                continue
-            fid = self._ee[j]
-            if fid is None:
-                continue
-            oMf = self.plant.frame_placement(j, self.Q[j], fid)
-            self.EE[j] = oMf.translation
-            if self._has_payload[j]:
-                self.PAY[j, 0:7] = self._held_pose(j, oMf) if self.held[j] else self._rest[j]
+            if active[j] and self._has_payload[j]:
+                if self.held[j]:
+                    oMf = pin.SE3(self.FRAME[j, 3:12].reshape(3, 3), self.FRAME[j, 0:3])
+                    self.PAY[j, 0:7] = self._held_pose(j, oMf)
+                else:
+                    self.PAY[j, 0:7] = self._rest[j]
                 self.PAY[j, 7] = 1.0 if self.held[j] else 0.0
 
     def _grasp(self, j: int, t: float) -> None:

@@ -139,6 +139,97 @@ def check_kernel(Q, V, XC, BOUNDS, CODE, active):
             CODE[k] = check_row(Q[k], V[k], XC[k], BOUNDS[k, 0], BOUNDS[k, 1])
 
 
+@njit(cache=True)
+def frame_rows(Q, CHAIN, AXES, IQ, FRAME, OUT, active):
+    """World placement of one frame for each active vehicle, by forward kinematics
+    along its serial chain: OUT (K, 12) = [translation (3), rotation (9, row-major)].
+
+    The root is Pinocchio's free flyer (q[0:7], rotation of the quaternion by Eigen's
+    formula); CHAIN (n, 12) the placements of the chain's joints in their parents
+    (translation, rotation), AXES (n, 3) their unit axes, IQ (n,) their q index;
+    every joint is revolute (rotation ``cos I + sin S(a) + (1 - cos) a a^T``, the
+    Rodrigues formula); FRAME (12,) the frame in its joint.
+    """
+    for k in range(Q.shape[0]):
+        if not active[k]:
+            continue
+        q = Q[k]
+        x, y, z, w = q[3], q[4], q[5], q[6]
+        tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+        twx, twy, twz = tx * w, ty * w, tz * w
+        txx, txy, txz = tx * x, ty * x, tz * x
+        tyy, tyz, tzz = ty * y, tz * y, tz * z
+        R = (1.0 - (tyy + tzz), txy - twz, txz + twy,
+             txy + twz, 1.0 - (txx + tzz), tyz - twx,
+             txz - twy, tyz + twx, 1.0 - (txx + tyy))  # fmt: skip
+        p = (q[0], q[1], q[2])
+        for j in range(CHAIN.shape[0]):
+            c = CHAIN[j]
+            p, R = _se3_compose(p, R, c)
+            a0, a1, a2 = AXES[j, 0], AXES[j, 1], AXES[j, 2]
+            th = q[IQ[j]]
+            cs, sn = math.cos(th), math.sin(th)
+            v = 1.0 - cs
+            J = (cs + v * a0 * a0, v * a0 * a1 - sn * a2, v * a0 * a2 + sn * a1,
+                 v * a1 * a0 + sn * a2, cs + v * a1 * a1, v * a1 * a2 - sn * a0,
+                 v * a2 * a0 - sn * a1, v * a2 * a1 + sn * a0, cs + v * a2 * a2)  # fmt: skip
+            R = _mat_mul(R, J)
+        p, R = _se3_compose(p, R, FRAME)
+        o = OUT[k]
+        o[0], o[1], o[2] = p[0], p[1], p[2]
+        for i in range(9):
+            o[3 + i] = R[i]
+
+
+@njit(cache=True)
+def _mat_mul(A, B):
+    return (A[0] * B[0] + A[1] * B[3] + A[2] * B[6], A[0] * B[1] + A[1] * B[4] + A[2] * B[7],
+            A[0] * B[2] + A[1] * B[5] + A[2] * B[8], A[3] * B[0] + A[4] * B[3] + A[5] * B[6],
+            A[3] * B[1] + A[4] * B[4] + A[5] * B[7], A[3] * B[2] + A[4] * B[5] + A[5] * B[8],
+            A[6] * B[0] + A[7] * B[3] + A[8] * B[6], A[6] * B[1] + A[7] * B[4] + A[8] * B[7],
+            A[6] * B[2] + A[7] * B[5] + A[8] * B[8])  # fmt: skip
+
+
+@njit(cache=True)
+def _se3_compose(p, R, c):
+    """(p, R) * (c[0:3], c[3:12])."""
+    p = (p[0] + R[0] * c[0] + R[1] * c[1] + R[2] * c[2],
+         p[1] + R[3] * c[0] + R[4] * c[1] + R[5] * c[2],
+         p[2] + R[6] * c[0] + R[7] * c[1] + R[8] * c[2])  # fmt: skip
+    C = (c[3], c[4], c[5], c[6], c[7], c[8], c[9], c[10], c[11])
+    return p, _mat_mul(R, C)
+
+
+def frame_chain(model, frame_id: int):
+    """The arrays of :func:`frame_rows` for a frame of a free-flyer model, or None if
+    its chain has a joint other than a revolute one (then Pinocchio's FK is used)."""
+    fr = model.frames[frame_id]
+    joints = []
+    j = fr.parentJoint
+    while j > 1:
+        joints.append(j)
+        j = model.parents[j]
+    if j != 1:
+        return None
+    rows, axes, iq = [], [], []
+    for j in reversed(joints):
+        jm = model.joints[j]
+        short = jm.shortname()
+        if short in ("JointModelRX", "JointModelRY", "JointModelRZ"):
+            axis = np.eye(3)["XYZ".index(short[-1])]
+        elif short == "JointModelRevoluteUnaligned":
+            axis = np.asarray(jm.extract().axis, float)
+        else:
+            return None
+        M = model.jointPlacements[j]
+        rows.append(np.concatenate([M.translation, M.rotation.reshape(9)]))
+        axes.append(axis)
+        iq.append(jm.idx_q)
+    F = fr.placement
+    return (np.array(rows).reshape(-1, 12), np.array(axes).reshape(-1, 3),
+            np.array(iq, dtype=np.int64), np.concatenate([F.translation, F.rotation.reshape(9)]))
+
+
 # ------------------------------------------------------------------------- groups
 def model_key(uam) -> str:
     """Vehicles whose composed URDF text is the same have the same model."""

@@ -118,6 +118,10 @@ def main(out_path: str) -> None:
     closed_loop.record_kernel(1, rec.REC, rec.offsets, rec.n_rec, *args)
     out["n_rec"] = rec.n_rec
     out["record"] = rec.REC
+    # end-effector kinematics
+    FR = np.zeros((K, 12))
+    multibody.frame_rows(Q, *multibody.frame_chain(model, uam.ee_frame_id()), FR, act)
+    out["frame_rows"] = FR
     # rigid kernels
     QR[:, 3:12] = (np.eye(3) + 0.01 * rng.normal(size=(3, 3))).reshape(9)
     YR = np.zeros((K, STATE_SIZE))

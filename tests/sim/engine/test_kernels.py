@@ -189,3 +189,23 @@ def test_kernels_compiled_equal_plain_python_bitwise(tmp_path):
     assert keys == sorted(set(plain) - {"jit_enabled"}) and len(keys) > 20
     for key in keys:
         assert compiled[key].tobytes() == plain[key].tobytes(), key
+
+
+@pytest.mark.parametrize("arm", ["thesis", "flying_arm_2", "so100", "so101"])
+def test_end_effector_kinematics_equal_pinocchio(arm):
+    from sim.engine.multibody import frame_chain, frame_rows
+
+    uam = UAM.load(arm=arm, check_thrust=False)
+    model, fid = uam.model, uam.ee_frame_id()
+    chain = frame_chain(model, fid)
+    assert chain is not None  # revolute chains
+    K = 40
+    Q, _, _ = _random_states(model, K, 1.0, seed=11)
+    out = np.zeros((K, 12))
+    frame_rows(Q, *chain, out, np.ones(K, dtype=np.bool_))
+    data = model.createData()
+    for k in range(K):
+        pin.framesForwardKinematics(model, data, Q[k])
+        M = data.oMf[fid]
+        np.testing.assert_allclose(out[k, :3], M.translation, rtol=0, atol=2e-15)
+        np.testing.assert_allclose(out[k, 3:].reshape(3, 3), M.rotation, rtol=0, atol=2e-15)
