@@ -14,7 +14,8 @@ state rows ``Y``, the references ``REF`` and (oracles only) the truth ``TR``:
   else to write.
 
 :func:`vehicle_law` picks the right one. The arm's joint controllers have the same
-two forms (:class:`PythonArmLaw`; a compiled arm law plugs in the same way).
+two forms (:class:`KernelArmLaw` on ``controllers.arm_pid.ArmBatchLaw``,
+:class:`PythonArmLaw` for any object with the ``ArmPID`` methods).
 """
 
 from __future__ import annotations
@@ -32,7 +33,7 @@ from uam_pin.types import (
     truth_from_row,
 )
 
-__all__ = ["KernelLaw", "PythonLaw", "vehicle_law", "PythonArmLaw", "arm_law"]
+__all__ = ["KernelLaw", "PythonLaw", "vehicle_law", "PythonArmLaw", "KernelArmLaw", "arm_law"]
 
 
 def _x0_rows(controllers) -> np.ndarray:
@@ -226,6 +227,38 @@ class PythonArmLaw:
                 XA[k] = c.post_step(t, XA[k].copy())
 
 
+class KernelArmLaw(PythonArmLaw):
+    """Arm controllers with a compiled ``batch_law()`` (``controllers.arm_pid.ArmBatchLaw``):
+    one call for the whole batch, the joint angles and rates read straight from (Q, V)."""
+
+    def __init__(self, controllers, n_arm: int, nq_base: int = 7, nv_base: int = 6):
+        super().__init__(controllers, n_arm, nq_base, nv_base)
+        self.law = self.controllers[0].batch_law()
+        self.P = np.ascontiguousarray(np.stack([c.params() for c in self.controllers]))
+        self._views: dict[int, tuple] = {}
+
+    def _joints(self, Q, V) -> tuple:
+        key = (id(Q), id(V))
+        views = self._views.get(key)
+        if views is None:  # the loop's arrays live as long as the law: views once
+            views = self._views[key] = (Q[:, self.iq :], V[:, self.iv :], Q, V)
+        return views
+
+    def evaluate(self, t, XA, Q, V, AREF, TARM, XAD, active) -> None:
+        alpha, alpha_dot, _, _ = self._joints(Q, V)
+        self.law.evaluate(float(t), XA, alpha, alpha_dot, AREF, self.P, TARM, XAD, active)
+
+    def project(self, t, XA, active) -> None:
+        if self.law.project is not None:
+            self.law.project(float(t), XA, self.P, active)
+
+
 def arm_law(controllers, n_arm: int):
-    """The arm law of a batch (compiled arm laws plug in here)."""
+    """:class:`KernelArmLaw` when every arm controller has the same compiled batch law,
+    else :class:`PythonArmLaw`."""
+    controllers = list(controllers)
+    if n_arm and all(c is not None and callable(getattr(c, "batch_law", None))
+                     for c in controllers):  # fmt: skip
+        if len({(type(c), len(c.params())) for c in controllers}) == 1:
+            return KernelArmLaw(controllers, n_arm)
     return PythonArmLaw(controllers, n_arm)

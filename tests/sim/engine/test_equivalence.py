@@ -15,15 +15,21 @@ integrate and chart rate (``sim.engine.lie``, equal to ``pin.integrate`` and
 ``pin.dIntegrate`` to 2e-16 / 2e-15), Newton's polar factor for the rigid plant's
 SO(3) projection instead of an SVD. The cases below agree to ~1e-13.
 
-Thirteen ABSC and ABSC-modified cases (``SWITCH_SENSITIVE``) cannot: their adaptive
-laws switch (the thrust floor u_min, the estimate boxes) within the first 0.5 s and
+The ABSC and ABSC-modified laws cannot always: their adaptive laws switch (the
+thrust floor u_min, the estimate boxes) within the first 0.15 s of these cases and
 chatter at the switch, where a difference of one ulp decides a step of the
-projection. The old loops themselves leave these reference arrays by the same
-amounts when perturbed by round-off only (``Simulator`` with ``pin.aba(...,
-Convention.WORLD)``, ``simulate_nominal`` with the Newton projection; measured when
-this test was written). For them the test requires 1e-9 up to the documented
-sample, before the switch, and afterwards the same status and trajectories within
-2 cm.
+projection; the difference then grows by orders of magnitude within a few steps.
+The old loops themselves leave their reference arrays by the same amounts when
+perturbed by round-off only: ``Simulator`` with ``pin.aba(..., Convention.WORLD)``
+and ``simulate_nominal`` with a Newton polar projection (measured when this test
+was written), or a one-ulp change of the initial position (``sensitivity.json``:
+13 ABSC/ABSC-modified cases beyond 1e-9, every other case below 1e-13). Which of
+these cases flip depends on the round-off of the whole chain, so the rule, not a
+list, is tested: for these two laws, once the reference shows a projection active
+(``est_proj_*`` > 0 from sample ``onset``), every array must match to 1e-9 on every
+sample up to the first one that does not, which must come no earlier than
+``onset + SWITCH_MARGIN`` samples; afterwards the same status and trajectories
+within 2 cm. Every other law must match everywhere (they do, to ~1e-12).
 
 The three IBVS cases wait for the camera sensor on the multibody plant.
 """
@@ -42,22 +48,11 @@ sys.path.insert(0, str(DATA))
 import make_reference as mr  # noqa: E402  (the cases' inputs, as made)
 
 RTOL = 1e-9
-#: case -> the first reference sample that may exceed RTOL (module docstring).
-SWITCH_SENSITIVE = {
-    "figure8-fixed-arm-absc-euler-sampled": 7,
-    "figure8-fixed-arm-absc-rk4-continuous": 7,
-    "figure8-fixed-arm-absc-modified-rk4-continuous": 8,
-    "figure8-moving-arm-absc-rk4-sampled": 7,
-    "figure8-moving-arm-absc-rk4-continuous": 7,
-    "figure8-moving-arm-absc-modified-rk4-continuous": 8,
-    "pick-and-place-absc-rk4-continuous": 6,
-    "pick-and-place-absc-modified-euler-sampled": 8,
-    "figure8-moving-arm-absc-modified-so101-rk4-sampled": 3,
-    "nominal-absc-figure8-0p001": 13,
-    "nominal-absc-hover-0p002": 10,
-    "nominal-absc-modified-figure8-0p001": 8,
-    "nominal-absc-modified-hover-0p002": 11,
-}
+#: Samples after the first projection before which the switch-sensitive laws must
+#: still match: full simulator (200 Hz every 10th: 0.05 s a sample), rigid plant
+#: (0.01 s a sample). Measured: the first deviation came 3-6 and 6-11 samples after.
+SWITCH_MARGIN = {"full": 2, "rigid": 5}
+_SWITCHING_LAWS = ("absc", "absc-modified")
 
 
 @pytest.fixture(scope="module")
@@ -79,28 +74,38 @@ def _deviation(new: np.ndarray, old: np.ndarray) -> np.ndarray:
     return d.reshape(n, -1).max(axis=1) if d.size else np.zeros(n)
 
 
-def _compare(name, arrays, status, reference):
+def _projection_onset(reference, name) -> int | None:
+    """The first reference sample at which a projection counter of the law is active."""
+    counters = [reference[k] for k in reference.files if k.startswith(name + "/est_proj")]
+    starts = [int(np.argmax(c > 0)) for c in counters if (c > 0).any()]
+    return min(starts) if starts else None
+
+
+def _compare(name, controller, plant, arrays, status, reference):
     assert str(status) == str(reference[f"{name}/status"]), name
-    exact_until = SWITCH_SENSITIVE.get(name)
-    for key in _stored_keys(reference, name):
-        if key == "status":
-            continue
+    onset = _projection_onset(reference, name) if controller in _SWITCHING_LAWS else None
+    keys = [k for k in _stored_keys(reference, name) if k != "status"]
+    n = len(reference[f"{name}/t"])
+    dev = np.zeros(n)
+    for key in keys:
         old = reference[f"{name}/{key}"]
         new = np.asarray(arrays[key])
         assert new.shape == old.shape, (name, key, new.shape, old.shape)
-        if old.dtype.kind not in "fc":
-            cut = len(old) if exact_until is None else exact_until
-            assert np.array_equal(new[:cut], old[:cut]), (name, key)
-            continue
-        dev = _deviation(new, old)
-        cut = len(dev) if exact_until is None else exact_until
-        assert dev[:cut].max(initial=0.0) <= RTOL, (name, key, float(dev[:cut].max()))
-    if exact_until is not None:
-        if "q" in arrays:
-            p_new, p_old = np.asarray(arrays["q"])[:, :3], reference[f"{name}/q"][:, :3]
+        if old.dtype.kind in "fc":
+            dev = np.maximum(dev, _deviation(new, old))
         else:
-            p_new, p_old = np.asarray(arrays["p"]), reference[f"{name}/p"]
-        assert np.abs(p_new - p_old).max() < 0.02, name
+            dev = np.maximum(dev, np.where((new != old).reshape(n, -1).any(axis=1), np.inf, 0))
+    bad = np.flatnonzero(dev > RTOL)
+    if onset is None or bad.size == 0:
+        assert bad.size == 0, (name, int(bad[0]), float(dev[bad[0]]))
+        return
+    first = int(bad[0])  # a switch flipped: exact before, close after
+    assert first >= onset + SWITCH_MARGIN[plant], (name, onset, first, float(dev[first]))
+    if "q" in arrays:
+        p_new, p_old = np.asarray(arrays["q"])[:, :3], reference[f"{name}/q"][:, :3]
+    else:
+        p_new, p_old = np.asarray(arrays["p"]), reference[f"{name}/p"]
+    assert np.abs(p_new - p_old).max() < 0.02, name
 
 
 def _full_params():
@@ -119,7 +124,7 @@ def test_full_simulator_case_reproduces_simulator_run(case, reference):
     res = run_batch([cfg])[0]
     every = case.get("every", mr.EVERY)
     arrays = {k: np.asarray(v)[::every] for k, v in res.arrays.items()}
-    _compare(name, arrays, res.status, reference)
+    _compare(name, case["controller"], "full", arrays, res.status, reference)
 
 
 @pytest.mark.parametrize("case", [pytest.param(c, id=mr.case_name(c))
@@ -142,7 +147,7 @@ def test_rigid_plant_case_reproduces_simulate_nominal(case, reference):
                     record_every=int(round(0.01 / case["dt"])))  # fmt: skip
     arrays = {k: v for k, v in out.items() if isinstance(v, np.ndarray)}
     arrays.update({f"est_{k}": v for k, v in out["estimates"].items()})
-    _compare(name, arrays, out["status"], reference)
+    _compare(name, case["controller"], "rigid", arrays, out["status"], reference)
 
 
 def test_every_stored_case_is_covered(reference):
@@ -152,7 +157,10 @@ def test_every_stored_case_is_covered(reference):
     run = {mr.case_name(c) for c in mr.full_cases() + mr.nominal_cases()}
     assert len(names) == 113
     assert names - run == {c["name"] for c in index if c.get("plant") == "ibvs"}
-    assert set(SWITCH_SENSITIVE) <= run
+    sensitivity = json.loads((DATA / "sensitivity.json").read_text())
+    sensitive = {name for name, d in sensitivity.items() if d > RTOL}
+    laws = {mr.case_name(c): c["controller"] for c in mr.full_cases() + mr.nominal_cases()}
+    assert sensitive and all(laws[name] in _SWITCHING_LAWS for name in sensitive)
 
 
 #: The result.npz arrays of a run today (Simulator.run), with their per-sample shapes.
