@@ -30,6 +30,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from controllers.base import KernelController
+from sim.build import build
 from sim.engine.closed_loop import UamCase, UamClosedLoop, result_fields
 from sim.engine.loop import Timing, run_loop
 from sim.engine.recorder import Recorder
@@ -80,8 +82,6 @@ class BatchResult:
 
 def build_case(cfg) -> UamCase:
     """The vehicle of one RunConfig (all validation happens here; ``sim.build``)."""
-    from sim.build import build
-
     setup = build(cfg)
     s = setup.simulator
     return UamCase(
@@ -115,8 +115,6 @@ def timing_of(cfg) -> Timing:
 
 def split_key(cfg, case: UamCase) -> tuple:
     """Configs with equal keys can step in lockstep (module docstring)."""
-    from controllers.base import KernelController
-
     ctl = case.controller
     law = ctl.batch_key() if isinstance(ctl, KernelController) else type(ctl).__name__
     return (

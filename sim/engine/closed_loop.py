@@ -75,7 +75,8 @@ from uam_pin.types import (
     TRUTH_SIZE,
 )
 
-__all__ = ["UamCase", "UamClosedLoop", "result_fields"]
+__all__ = ["UamCase", "UamClosedLoop", "result_fields", "record_kernel", "sampled_update",
+           "FIELD_IDS"]
 
 
 @dataclass
@@ -106,7 +107,8 @@ _NAMES = (
     "truth_d_f", "v_dot_ned", "omega_dot_frd", "alpha_ddot", "truth_d_tau", "lyapunov",
     "ee_world", "payload_world", "payload_attached", "xc",
 )  # fmt: skip
-_ID = {name: i for i, name in enumerate(_NAMES)}
+#: Field name -> its entry in the record kernel's offset table.
+FIELD_IDS = {name: i for i, name in enumerate(_NAMES)}
 (F_Q, F_V, F_P, F_VN, F_ETA, F_OM, F_AL, F_ALD, F_ALR, F_TARM, F_PREF, F_VREF, F_PSIR,
  F_UC, F_UR, F_TC, F_TR, F_ROT, F_ROTC, F_SAT, F_TM, F_TJ, F_TDF, F_VD, F_OMD, F_ALDD,
  F_TDT, F_LYA, F_EE, F_PAY, F_PAYA, F_XC) = range(len(_NAMES))  # fmt: skip
@@ -313,7 +315,7 @@ class UamClosedLoop:
             nq, nv, self.mixer.n_rot, n_xc, truth=self.record_truth,
             ee=any(e is not None for e in self._ee), payload=any(self._has_payload),
         )  # fmt: skip
-        self.recorder = Recorder(self.fields, timing.n_out, K, _ID)
+        self.recorder = Recorder(self.fields, timing.n_out, K, FIELD_IDS)
         self._any_fk = any(e is not None for e in self._ee)
         # compiled FK of the end effector, one chain per UAM; others by Pinocchio's FK
         self.FRAME = z((K, 12))

@@ -24,6 +24,7 @@ import math
 
 import numpy as np
 
+from controllers.base import KernelController
 from uam_pin.types import (
     CMD_TAU,
     CMD_U,
@@ -163,8 +164,6 @@ class KernelLaw(PythonLaw):
 def vehicle_law(controllers, lyapunov_method: str = "lyapunov"):
     """:class:`KernelLaw` when every controller is a ``KernelController`` of one kind,
     else :class:`PythonLaw`."""
-    from controllers.base import KernelController
-
     controllers = list(controllers)
     if all(isinstance(c, KernelController) for c in controllers):
         if len({c.batch_key() for c in controllers}) == 1:

@@ -23,6 +23,7 @@ import math
 
 import numpy as np
 
+from sim.actuators import MotorLag
 from uam_pin.types import reference_row
 
 __all__ = ["ReferenceRows", "ArmReferenceRows", "MixerRows", "DisturbanceRows"]
@@ -102,8 +103,6 @@ class MixerRows:
 
         With ``lag``, the motor lag of each vehicle steps by ``dt`` (the control period).
         """
-        from sim.actuators import MotorLag
-
         n = self.n_rot
         for k, mixer in enumerate(self.mixers):
             if not active[k]:

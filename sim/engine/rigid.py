@@ -273,7 +273,7 @@ def finite_codes(Q, V, XC, force_mode, CODE, active):
 
 @njit(cache=True)
 def rigid_record(i, REC, Q, V, Y, CMD, F, XC, LYA, active):
-    """Sample i: p, v, R, omega, xc, u, tau, F, V (the columns of :func:`_fields`)."""
+    """Sample i: p, v, R, omega, xc, u, tau, F, V (the columns of :func:`rigid_fields`)."""
     n_xc = XC.shape[1]
     for k in range(Q.shape[0]):
         if not active[k]:
@@ -295,7 +295,8 @@ def rigid_record(i, REC, Q, V, Y, CMD, F, XC, LYA, active):
         r[o + 7] = LYA[k]
 
 
-def _fields(n_xc: int) -> list[Field]:
+def rigid_fields(n_xc: int) -> list[Field]:
+    """The recorded fields of the rigid plant (the columns of :func:`rigid_record`)."""
     return [Field("t"), Field("p", (3,)), Field("v", (3,)), Field("R", (3, 3)),
             Field("omega", (3,)), Field("xc", (n_xc,)), Field("u"), Field("tau", (3,)),
             Field("F", (3,)), Field("V")]  # fmt: skip
@@ -387,7 +388,7 @@ class RigidClosedLoop:
         self.CODE = z(K, dtype=np.int64)
         self.R_prev = self.Y[:, STATE_R : STATE_R + 9].copy()
         self.ETA_prev = z((K, 3))
-        self.recorder = Recorder(_fields(n_xc), timing.n_out, K, {})
+        self.recorder = Recorder(rigid_fields(n_xc), timing.n_out, K, {})
 
     # ---------------------------------------------------------------- the chain
     def _evaluate(self, t, Q, V, XC) -> None:

@@ -111,7 +111,7 @@ def main(out_path: str) -> None:
     fields = closed_loop.result_fields(nq, nv, 4, XC.shape[1], payload=True)
     from sim.engine.recorder import Recorder
 
-    rec = Recorder(fields, 2, K, closed_loop._ID)
+    rec = Recorder(fields, 2, K, closed_loop.FIELD_IDS)
     args = (Q, V, Y, rng.normal(size=(K, REF_SIZE)), CMD, IN, rng.normal(size=(K, 9)),
             rng.normal(size=(K, 6)), TR, rng.normal(size=K), A, rng.normal(size=(K, 3)),
             rng.normal(size=(K, 8)), XC, act)  # fmt: skip
@@ -140,7 +140,7 @@ def main(out_path: str) -> None:
     CODE[:] = 0
     rigid.finite_codes(QR, VR, XC, False, CODE, act)
     out["rigid"] = np.concatenate([YR, AR, AF, CMDF, QR, CODE[:, None]], axis=1)
-    rec = Recorder(rigid._fields(XC.shape[1]), 2, K, {})
+    rec = Recorder(rigid.rigid_fields(XC.shape[1]), 2, K, {})
     rigid.rigid_record(0, rec.REC, QR, VR, YR, CMD, F, XC, rng.normal(size=K), act)
     out["rigid_record"] = rec.REC
     # two closed loops with a plain Python controller
