@@ -353,6 +353,7 @@ class UamClosedLoop:
         self._update_args = (self.control_dt, self.XC, self.XCD, self.XA, self.XAD, self.Q,
                              self.IN, self.TAU, self.active)  # fmt: skip
         self._tau1 = False  # TAU holds the stage-1 force at (Q, inputs of now)
+        self._law_calls: dict[tuple, tuple] = {}
         self.dist.fill(0.0, self.WEXT, self.active)  # the constant wrenches, once
 
     # ---------------------------------------------------------------- pieces
@@ -364,7 +365,7 @@ class UamClosedLoop:
         if not (self._tau1 and Q is self.Q):
             stage_kernel(*self._tau_args[id(Q)])  # Q is self.Q or self.QS
         self._tau1 = False
-        self._aba[id(Q)]()
+        self._aba[id(Q)][0]()
 
     def _truth(self, t, A, TR) -> None:
         """TR = truth at (t, Q, V, A) (models and external wrench at t)."""
@@ -379,8 +380,16 @@ class UamClosedLoop:
 
     def _laws(self, t, Q, V, XC, XA, TR, lag: bool) -> None:
         """Vehicle law, arm law and mixer at (t, Q, V, XC, XA); Y, REF, AREF at t."""
-        self.law.evaluate(t, XC, self.Y, self.REF, TR, self.CMD, self.XCD, self.active)
-        self.arm.evaluate(t, XA, Q, V, self.AREF, self.TARM, self.XAD, self.active)
+        key = (id(Q), id(TR))  # the arrays are the system's own: bind each combination once
+        calls = self._law_calls.get(key)
+        if calls is None:
+            calls = self._law_calls[key] = (
+                *self.law.call(XC, self.Y, self.REF, TR, self.CMD, self.XCD, self.active),
+                *self.arm.call(XA, Q, V, self.AREF, self.TARM, self.XAD, self.active),
+            )
+        fv, av, fa, aa = calls
+        fv(t, *av)
+        fa(t, *aa)
         self.mixer.mix(self.CMD, self.REAL, self.ROT, self.control_dt, self.active, lag)
 
     # ---------------------------------------------------------------- the loop's calls
@@ -461,7 +470,7 @@ class UamClosedLoop:
                     self.dist.fill(ts, self.WEXT, self.active)
                     self.plant.apply_time(ts)
                 stage_kernel(*args)
-                aba()
+                aba[0]()
         n_bad = finish_kernel(*self._finish_args)
         return self.CODE if n_bad else None
 

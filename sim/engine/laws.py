@@ -65,6 +65,11 @@ class PythonLaw:
     def x0(self) -> np.ndarray:
         return _x0_rows(self.controllers)
 
+    def call(self, XC, Y, REF, TR, CMD, XCD, active) -> tuple:
+        """(fn, args) with ``fn(t, *args)`` = ``evaluate(t, XC, Y, ...)``: the hot call,
+        its arguments bound once."""
+        return self.evaluate, (XC, Y, REF, TR, CMD, XCD, active)
+
     def evaluate(self, t, XC, Y, REF, TR, CMD, XCD, active) -> None:
         for k, c in enumerate(self.controllers):
             if not active[k]:
@@ -133,6 +138,9 @@ class KernelLaw(PythonLaw):
             raise ValueError(f"one kernel law per batch, got {sorted(keys)}")
         self.law = self.controllers[0].batch_law()
         self.P = np.ascontiguousarray(np.stack([c.params() for c in self.controllers]))
+
+    def call(self, XC, Y, REF, TR, CMD, XCD, active) -> tuple:
+        return self.law.evaluate, (XC, Y, REF, TR, self.P, CMD, XCD, active)
 
     def evaluate(self, t, XC, Y, REF, TR, CMD, XCD, active) -> None:
         self.law.evaluate(float(t), XC, Y, REF, TR, self.P, CMD, XCD, active)
@@ -205,6 +213,10 @@ class PythonArmLaw:
             raise ValueError("arm controllers of one batch must have one state size")
         return np.ascontiguousarray(np.stack(rows))
 
+    def call(self, XA, Q, V, AREF, TARM, XAD, active) -> tuple:
+        """(fn, args) with ``fn(t, *args)`` = ``evaluate(t, XA, Q, ...)``."""
+        return self.evaluate, (XA, Q, V, AREF, TARM, XAD, active)
+
     def evaluate(self, t, XA, Q, V, AREF, TARM, XAD, active) -> None:
         n = self.n_arm
         for k, c in enumerate(self.controllers):
@@ -242,6 +254,10 @@ class KernelArmLaw(PythonArmLaw):
         if views is None:  # the loop's arrays live as long as the law: views once
             views = self._views[key] = (Q[:, self.iq :], V[:, self.iv :], Q, V)
         return views
+
+    def call(self, XA, Q, V, AREF, TARM, XAD, active) -> tuple:
+        alpha, alpha_dot, _, _ = self._joints(Q, V)
+        return self.law.evaluate, (XA, alpha, alpha_dot, AREF, self.P, TARM, XAD, active)
 
     def evaluate(self, t, XA, Q, V, AREF, TARM, XAD, active) -> None:
         alpha, alpha_dot, _, _ = self._joints(Q, V)

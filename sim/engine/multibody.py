@@ -311,13 +311,14 @@ class MultibodyPlant:
         self._data1 = self.group_of[0].data0 if self.K == 1 else None
         self._bound: list[tuple[list, tuple]] = []
 
-    def bind_aba(self, Q, V, TAU, A):
-        """A callable without arguments that runs :meth:`aba` on these arrays (no
-        per-call argument handling; for K = 1, ``pin.aba`` on prebuilt row views)."""
+    def bind_aba(self, Q, V, TAU, A) -> list:
+        """A one-element list holding a callable without arguments that runs :meth:`aba`
+        on these arrays (for K = 1: ``pin.aba`` on prebuilt row views); call
+        ``bound[0]()``. The plant replaces the callable when the vehicles' groups change."""
         holder: list = [None]
         self._bound.append((holder, (Q, V, TAU, A)))
         self._rebind()
-        return lambda: holder[0]()
+        return holder
 
     def _rebind(self) -> None:
         for holder, (Q, V, TAU, A) in self._bound:
