@@ -147,10 +147,11 @@ def _put(row, off, src):
 
 
 @njit(cache=True)
-def record_kernel(i, REC, OFF, N_REC, Q, V, Y, REF, CMD, IN, ROT, AREF, TR, LYA, A, EE, PAY,
-                  XC, active):  # fmt: skip
+def record_kernel(i, REC, OFF, N_REC, Q, V, Y, REF, CMD, IN, ROT, AREF, TR, LYA, A, FRAME,
+                  PAY, XC, active):  # fmt: skip
     """Sample i of every active vehicle into REC (field offsets OFF, -1: not recorded);
-    N_REC[k] = i + 1 (samples recorded)."""
+    N_REC[k] = i + 1 (samples recorded). FRAME (K, 12): the end effector's placement
+    (position first, ``multibody.frame_rows``)."""
     nq, nv = Q.shape[1], V.shape[1]
     n_arm = nv - 6
     n_rot = (ROT.shape[1] - 1) // 2
@@ -203,7 +204,7 @@ def record_kernel(i, REC, OFF, N_REC, Q, V, Y, REF, CMD, IN, ROT, AREF, TR, LYA,
         r[o + 1] = -a[4]
         r[o + 2] = -a[5]
         _put(r, OFF[F_ALDD], a[6:])
-        _put(r, OFF[F_EE], EE[k])
+        _put(r, OFF[F_EE], FRAME[k, 0:3])
         _put(r, OFF[F_PAY], PAY[k, 0:7])
         if OFF[F_PAYA] >= 0:
             r[OFF[F_PAYA]] = PAY[k, 7]
@@ -291,7 +292,7 @@ class UamClosedLoop:
         self.XCS, self.XCSUM = z((K, n_xc)), z((K, n_xc))
         self.XAS, self.XASUM = z((K, n_xa)), z((K, n_xa))
         self.LYA = np.full(K, np.nan)
-        self.EE, self.PAY = z((K, 3)), z((K, 8))
+        self.PAY = z((K, 8))
         self.MASS, self.RNEA = z((K, MASS_ROW_SIZE)), z((K, nv))
         self.CODE = z(K, dtype=np.int64)
         self.BOUNDS = np.array(
@@ -317,6 +318,7 @@ class UamClosedLoop:
         )  # fmt: skip
         self.recorder = Recorder(self.fields, timing.n_out, K, FIELD_IDS)
         self._any_fk = any(e is not None for e in self._ee)
+        self._payload_vehicles = [j for j in range(K) if self._has_payload[j]]
         # compiled FK of the end effector, one chain per UAM; others by Pinocchio's FK
         self.FRAME = z((K, 12))
         chains: dict[str, list] = {}
@@ -452,8 +454,8 @@ class UamClosedLoop:
             self._kinematics()
         rec = self.recorder
         record_kernel(rec.i, rec.REC, rec.offsets, rec.n_rec, self.Q, self.V, self.Y, self.REF,
-                      self.CMD, self.IN, self.ROT, self.AREF, self.TR, self.LYA, self.A, self.EE,
-                      self.PAY, self.XC, active)  # fmt: skip
+                      self.CMD, self.IN, self.ROT, self.AREF, self.TR, self.LYA, self.A,
+                      self.FRAME, self.PAY, self.XC, active)  # fmt: skip
         rec.advance(t)
 
     def step(self, k: int, t: float):
@@ -545,9 +547,8 @@ class UamClosedLoop:
                 oMf = self.plant.frame_placement(j, self.Q[j], self._ee[j])
                 self.FRAME[j, 0:3] = oMf.translation
                 self.FRAME[j, 3:12] = oMf.rotation.reshape(9)
-        self.EE[:] = self.FRAME[:, 0:3]
-        for j in range(self.K):
-            if active[j] and self._has_payload[j]:
+        for j in self._payload_vehicles:
+            if active[j]:
                 if self.held[j]:
                     oMf = pin.SE3(self.FRAME[j, 3:12].reshape(3, 3), self.FRAME[j, 0:3])
                     self.PAY[j, 0:7] = self._held_pose(j, oMf)

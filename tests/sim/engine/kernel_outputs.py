@@ -113,7 +113,7 @@ def main(out_path: str) -> None:
 
     rec = Recorder(fields, 2, K, closed_loop.FIELD_IDS)
     args = (Q, V, Y, rng.normal(size=(K, REF_SIZE)), CMD, IN, rng.normal(size=(K, 9)),
-            rng.normal(size=(K, 6)), TR, rng.normal(size=K), A, rng.normal(size=(K, 3)),
+            rng.normal(size=(K, 6)), TR, rng.normal(size=K), A, rng.normal(size=(K, 12)),
             rng.normal(size=(K, 8)), XC, act)  # fmt: skip
     closed_loop.record_kernel(1, rec.REC, rec.offsets, rec.n_rec, *args)
     out["n_rec"] = rec.n_rec
