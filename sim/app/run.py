@@ -1,0 +1,176 @@
+"""One run end to end, for every scenario: config -> flight -> run folder.
+
+:func:`execute` is the one pipeline (state feedback and IBVS alike, see
+``sim.app.flights``). Bad inputs raise before anything is written. Then, with
+SIGINT and SIGTERM turned into a stop request (``sim.app.signals``), it writes
+(DESIGN.md § Results on disk), each file atomically:
+
+1. ``config.toml``, the fully resolved config;
+2. ``result.npz`` once the flight ends: completed, diverged, target lost or interrupted;
+3. ``summary.json`` with ``outputs_pending`` (the plots and the replay asked for);
+4. ``plots/*.png`` and ``replay.html`` (a stop request skips what is left);
+5. ``summary.json`` again, without the pending list (or with what was skipped).
+
+So a folder with a summary.json is always a valid run, and an interrupted one says
+so (``status = interrupted``); :attr:`RunOutcome.signum` tells the caller which
+signal it was (``uam`` exits with 128 + signum).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import UTC, datetime
+from pathlib import Path
+
+from sim.app.flights import Flight, flight_for
+from sim.app.signals import stop_on_signals
+from sim.core.status import RunStatus
+from sim.io.run_folder import (
+    SCHEMA_VERSION,
+    manifest,
+    prepare_out_dir,
+    write_atomic,
+    write_npz,
+    write_summary,
+)
+from sim.scenarios.config import RunConfig, load_config_file
+from sim.scenarios.registry import scenario_config
+from sim.viz.replay import write_replay_html
+
+__all__ = ["RunOutcome", "default_out_dir", "resolve_config", "execute"]
+
+
+@dataclass
+class RunOutcome:
+    """Where a run went and how it ended.
+
+    Attributes:
+        signum: the signal that stopped the run (SIGINT 2, SIGTERM 15), 0 if none.
+    """
+
+    out_dir: Path
+    status: RunStatus
+    reason: str
+    metrics: dict
+    wall_time_s: float
+    signum: int = 0
+
+
+def resolve_config(
+    scenario: str | None, overrides: dict, config_file: str | None, sets: dict | None = None
+) -> RunConfig:
+    """Scenario defaults, then a config file, then command-line overrides, then ``--set``."""
+    data: dict = {}
+    if config_file is not None:
+        data = load_config_file(config_file)
+        source = str(config_file)
+        if scenario is not None and data.get("scenario") not in (None, scenario):
+            data = {
+                **scenario_config(scenario),
+                **{k: v for k, v in data.items() if k != "scenario"},
+            }
+    else:
+        source = "config"
+        data = scenario_config(scenario or "hover")
+    data.update({k: v for k, v in overrides.items() if v is not None})
+    for key, value in (sets or {}).items():
+        if isinstance(value, dict) and isinstance(data.get(key), dict):
+            data[key] = {**data[key], **value}
+        else:
+            data[key] = value
+    return RunConfig.from_dict(data, source)
+
+
+def default_out_dir(cfg: RunConfig) -> Path:
+    """``runs/<scenario>-<controller>-<arm>-<UTC time>``."""
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%S")
+    return Path("runs") / f"{cfg['scenario']}-{cfg['controller']}-{cfg['arm']}-{stamp}"
+
+
+def execute(
+    cfg: RunConfig,
+    out_dir: Path | None = None,
+    *,
+    plots: bool = True,
+    replay: bool = True,
+    progress: bool = True,
+    live=None,
+) -> RunOutcome:
+    """Validate, fly and write the run folder (module docstring); never a half-written file.
+
+    Args:
+        cfg: a validated run config.
+        out_dir: the run folder (default :func:`default_out_dir`).
+        plots, replay: write ``plots/`` and ``replay.html``.
+        progress: a progress bar on stderr.
+        live: optional factory ``live(setup) -> callable(t, q, extras)`` for a live
+            view of a state-feedback run (``sim.viz.live.LiveView``).
+
+    Raises:
+        UamError subclasses for bad inputs, before any output.
+    """
+    flight_plan = flight_for(cfg)
+    with stop_on_signals() as stop:
+        out_dir = prepare_out_dir(out_dir or default_out_dir(cfg))
+        config_toml = cfg.to_toml()
+        write_atomic(out_dir / "config.toml", config_toml)
+        flight = flight_plan.fly(progress=progress, live=live)
+        write_npz(out_dir / "result.npz", flight.arrays)
+        summary = _summary(cfg, config_toml, flight)
+        pending = [name for name, asked in (("plots", plots), ("replay", replay)) if asked]
+        if len(flight.arrays["t"]) < 2:
+            pending = []  # nothing to draw
+        if pending:
+            write_summary(out_dir / "summary.json", {**summary, "outputs_pending": pending})
+        left = _write_outputs(flight, out_dir, pending, summary, stop)
+        if left:
+            summary["outputs_pending"] = left
+        write_summary(out_dir / "summary.json", summary)
+        signum = stop.signum
+    return RunOutcome(
+        out_dir, flight.status, flight.reason, flight.metrics, flight.wall_time_s, signum
+    )
+
+
+def _summary(cfg: RunConfig, config_toml: str, flight: Flight) -> dict:
+    """summary.json: status, metrics, the UAM, the manifest and the flight's own entries."""
+    uam = flight.uam
+    summary = {
+        "schema_version": SCHEMA_VERSION,
+        "status": flight.status,
+        "reason": flight.reason,
+        "metrics": flight.metrics,
+        "uam": {
+            "name": uam.name,
+            "total_mass_kg": uam.total_mass,
+            "n_arm": uam.n_arm,
+            "arm_joint_names": uam.arm_joint_names,
+        },
+        "scenario": cfg["scenario"],
+        "controller": cfg["controller"],
+        "manifest": manifest(config_toml, uam.urdf, cfg["seed"]),
+        "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
+        "extras": {},
+    }
+    summary.update(flight.summary)
+    return summary
+
+
+def _write_outputs(flight: Flight, out_dir: Path, pending: list[str], summary: dict, stop):
+    """Plots, then the replay, into ``summary['extras']``; a failure of either is recorded
+    there and the run stays valid. Returns the outputs left unwritten by a stop request."""
+    extras = summary["extras"]
+    for k, name in enumerate(pending):
+        if stop:
+            return pending[k:]
+        try:
+            if name == "plots":
+                extras["plots"] = [p.name for p in flight.plot(out_dir / "plots")]
+            else:
+                path = write_replay_html(
+                    flight.uam, flight.arrays, out_dir / "replay.html", summary=summary
+                )
+                extras["replay"] = Path(path).name
+        except Exception as exc:  # noqa: BLE001 - an output must not void the run
+            extras[f"{name}_error"] = f"{type(exc).__name__}: {exc}"
+    return []

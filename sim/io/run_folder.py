@@ -1,0 +1,179 @@
+"""The run folder (DESIGN.md § Results on disk): write atomically, read back.
+
+Layout: ``config.toml`` (fully resolved, re-runnable), ``result.npz`` (time series),
+``summary.json`` (metrics, manifest, status, ``schema_version``), ``plots/*.png`` and
+``replay.html``. The order is config.toml, result.npz, summary.json with
+``outputs_pending`` (the plots and the replay asked for), the plots and the replay,
+then summary.json again without the pending list (``sim.app.run``). Every file is
+written by :func:`write_atomic`, under a temporary name and renamed, so a folder
+holds either a complete file or none; a folder with a summary.json is a valid run,
+and ``outputs_pending`` says what it lacks.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import tomllib
+from collections.abc import Callable
+from importlib import metadata
+from pathlib import Path
+from typing import BinaryIO
+
+import numpy as np
+
+from uam_pin import UAM
+from uam_pin.errors import ConfigError, RunFolderError
+
+__all__ = [
+    "SCHEMA_VERSION",
+    "prepare_out_dir",
+    "write_atomic",
+    "write_npz",
+    "write_summary",
+    "manifest",
+    "load_run",
+]
+
+#: Version of the summary.json layout (its ``schema_version``). 1: the first versioned
+#: layout, with ``outputs_pending`` while plots or the replay are still being written.
+SCHEMA_VERSION = 1
+
+
+def prepare_out_dir(out: Path) -> Path:
+    """Create ``out`` and check that it is writable (before any simulation).
+
+    Raises:
+        ConfigError: the folder cannot be created or written.
+    """
+    out = Path(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        probe = out / ".write-probe"
+        probe.write_text("")
+        probe.unlink()
+    except OSError as exc:
+        raise ConfigError(f"--out: cannot write to {out} ({exc.strerror or exc})") from exc
+    return out
+
+
+def write_atomic(path: str | Path, data: bytes | str | Callable[[BinaryIO], None]) -> Path:
+    """Write a file whole or not at all: a temporary file beside it, fsync, then a rename.
+
+    The one writer of every output (run folders, comparison and sweep tables, plots,
+    replay.html, bench.json, a composed URDF).
+
+    Args:
+        path: the file to (re)place.
+        data: bytes, text (UTF-8), or a function that writes into the open binary
+            file it is given (``np.savez_compressed``, ``Figure.savefig``).
+
+    Returns:
+        ``path``. A failure leaves the previous file, if any, and no temporary file.
+    """
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.tmp")
+    try:
+        with open(tmp, "wb") as fh:
+            if callable(data):
+                data(fh)
+            else:
+                fh.write(data.encode("utf-8") if isinstance(data, str) else data)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        tmp.unlink(missing_ok=True)
+        raise
+    return path
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
+    """Save arrays, zip-deflated with sorted keys: the same arrays give the same bytes
+    (numpy writes fixed zip timestamps and zlib is deterministic)."""
+    ordered = {k: arrays[k] for k in sorted(arrays)}
+    return write_atomic(path, lambda fh: np.savez_compressed(fh, **ordered))
+
+
+def _git_commit() -> str | None:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            timeout=5,
+            cwd=Path(__file__).resolve().parent,
+        )
+    except (OSError, subprocess.SubprocessError):
+        return None
+    return out.stdout.strip() or None if out.returncode == 0 else None
+
+
+def manifest(config_toml: str, urdf_text: str, seed: int) -> dict:
+    """Versions, hashes and the git commit that produced a run."""
+    versions = {}
+    for dist in ("uam-pin", "pin", "numpy", "scipy", "yourdfpy", "meshcat", "matplotlib"):
+        try:
+            versions[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            versions[dist] = None
+    return {
+        "versions": versions,
+        "seed": seed,
+        "config_sha256": hashlib.sha256(config_toml.encode()).hexdigest(),
+        "urdf_sha256": hashlib.sha256(urdf_text.encode()).hexdigest(),
+        "git_commit": _git_commit(),
+    }
+
+
+def write_summary(path: Path, summary: dict) -> None:
+    """Write summary.json (NaN written as null so that any JSON reader can read it)."""
+    write_atomic(Path(path), json.dumps(_jsonable(summary), indent=2, sort_keys=True) + "\n")
+
+
+def _jsonable(value):
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, (np.floating, float)):
+        return float(value) if np.isfinite(value) else None
+    if isinstance(value, np.integer):
+        return int(value)
+    if isinstance(value, np.ndarray):
+        return _jsonable(value.tolist())
+    return value
+
+
+def load_run(path: str | Path, *, with_uam: bool = True):
+    """Read a run folder: (uam or None, arrays, summary, config).
+
+    Raises:
+        RunFolderError: ``path`` is not a run folder (names what is missing).
+    """
+    path = Path(path)
+    if not path.is_dir():
+        raise RunFolderError(f"{path}: not a folder; give the folder a `uam run` wrote")
+    missing = [n for n in ("summary.json", "result.npz", "config.toml") if not (path / n).is_file()]
+    if missing:
+        raise RunFolderError(
+            f"{path}: not a uam run folder (missing {', '.join(missing)}); "
+            "give the folder a `uam run` wrote"
+        )
+    summary = json.loads((path / "summary.json").read_text())
+    with open(path / "config.toml", "rb") as fh:
+        config = tomllib.load(fh)
+    with np.load(path / "result.npz") as npz:
+        arrays = {k: npz[k] for k in npz.files}
+    uam = None
+    if with_uam:
+        arm = config.get("arm", "thesis")
+        uam = UAM.load(
+            vehicle=config.get("vehicle", "thesis"),
+            arm=None if str(arm).lower() == "none" else arm,
+            mount=config.get("mount") or None,
+            check_thrust=False,
+        )
+    return uam, arrays, summary, config
