@@ -149,6 +149,16 @@ class KernelController(Controller):
         """This instance's parameter row (n_p,) float64: gains and options, as the
         kernels read them (booleans as 0.0 / 1.0)."""
 
+    def params_vary(self) -> bool:
+        """True if the parameter row changes with time (see :meth:`params_at`)."""
+        return False
+
+    def params_at(self, t: float) -> np.ndarray:
+        """The parameter row at time t [s]: ``params()`` unless the law has
+        time-varying parameters (``params_vary()``), which a batch engine then
+        refreshes before every evaluation."""
+        return self.params()
+
     def batch_key(self) -> tuple:
         """Instances with equal keys can share one batch (same kernels and sizes)."""
         return (type(self).__name__, len(self.x0()), len(self.params()))

@@ -65,9 +65,11 @@ Guard a_hat > 0 (projection, ``projection=True``): the law a_hat_dot is set to z
 a_hat <= a_min and a_hat_dot < 0 (the standard parameter projection; it keeps
 V_2_dot <= -k1|z1|^2 - k2|z2|^2 as long as the true a >= a_min), and ``post_step`` clamps
 a_hat >= a_min against integration overshoot. Every step at which the projection is
-active is counted in the last entry of xc (``estimates()["projection_count"]``) and in
-the attribute ``projection_count``. Default a_min = 1/(10 m_nominal) (a mass estimate
-at most ten times the nominal). ``projection=False`` switches all projections off.
+active is counted in the last entry of xc (``estimates()["projection_count"]``), and
+by calls of this object's own ``post_step`` in the attribute ``projection_count`` (the
+batch engine runs the compiled law; the count in xc is the one). Default
+a_min = 1/(10 m_nominal) (a mass estimate at most ten times the nominal).
+``projection=False`` switches all projections off.
 
 Robustness for a real (saturating) vehicle, beyond the thesis. ``thesis_exact=True``
 switches all of it off (the laws above, exactly as derived); the defaults keep it on,
@@ -818,6 +820,10 @@ class IOABSC(KernelController):
         """The parameter row (P_SIZE,) (layout: the ``P_*`` constants, ``PARAM_NAMES``);
         with ``attitude_reference`` its eta_d columns are NaN: see ``params_at``."""
         return self._params.copy()
+
+    def params_vary(self) -> bool:
+        """True with ``attitude_reference``: its eta_d columns change with t."""
+        return self.attitude_reference is not None
 
     def params_at(self, t: float) -> np.ndarray:
         """The parameter row at time t: ``params()`` with the analytic attitude reference

@@ -27,7 +27,7 @@ from test_ioabsc_convergence import A_TRUE, D_F, D_TAU, J_TRUE, M_TRUE, P0  # no
 from controllers.absc import ABSC  # noqa: E402
 from controllers.absc_modified import ABSCModified  # noqa: E402
 from controllers.ioabsc import IOABSC  # noqa: E402
-from sim.plants.nominal import simulate_nominal, simulate_translational  # noqa: E402
+from sim.plants.rigid import RigidCase, run_rigid  # noqa: E402
 from sim.references.vehicle import Figure8  # noqa: E402
 from uam_pin.frames import euler_zyx_from_R  # noqa: E402
 from uam_pin.types import VehicleState  # noqa: E402
@@ -41,17 +41,21 @@ def _ioabsc(differentiator: str, t_final: float):
     ref = Figure8()
     ctl = IOABSC(M_TRUE, J_TRUE, thesis_exact=True, differentiator=differentiator)
     y0 = VehicleState(p=P0, v=np.zeros(3), R=np.eye(3), omega=np.zeros(3))
-    out = simulate_nominal(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=P0,
-                           t_final=t_final, dt=1e-2, record_every=5,
-                           xc0=ctl.x0_for(0.0, y0, ref(0.0)), truth=False)
+    out = run_rigid(
+        RigidCase(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=P0,
+                  xc0=ctl.x0_for(0.0, y0, ref(0.0))),
+        t_final=t_final, dt=1e-2, record_every=5, truth=False,
+    )
     return ref, out
 
 
 def _ioabsc_outer(t_final: float):
     ref = Figure8()
     ctl = IOABSC(M_TRUE, J_TRUE, thesis_exact=True)
-    out = simulate_translational(ctl, ref, a=A_TRUE, d_f=D_F, p0=P0, t_final=t_final,
-                                 dt=0.04, record_every=1, truth=False)
+    out = run_rigid(
+        RigidCase(ctl, ref, a=A_TRUE, d_f=D_F, p0=P0, force_mode=True),
+        t_final=t_final, dt=0.04, record_every=1, truth=False,
+    )
     return ref, out
 
 
@@ -60,9 +64,11 @@ def _absc(gains, t_final: float):
     r0 = ref(0.0)
     c = ABSC(ch5.M, ch5.J_NOM, gains=gains)
     y0 = VehicleState(p=r0.p, v=r0.v, R=np.eye(3), omega=np.zeros(3))
-    out = simulate_nominal(c, ref, a=1 / ch5.M, J=ch5.J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3),
-                           p0=r0.p, v0=r0.v, t_final=t_final, dt=5e-3, record_every=4,
-                           xc0=c.x0_for(0.0, y0, r0), truth=False)
+    out = run_rigid(
+        RigidCase(c, ref, a=1 / ch5.M, J=ch5.J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3), p0=r0.p,
+                  v0=r0.v, xc0=c.x0_for(0.0, y0, r0)),
+        t_final=t_final, dt=5e-3, record_every=4, truth=False,
+    )
     return ref, out
 
 
@@ -70,8 +76,11 @@ def _absc_modified(t_final: float):
     ref = Figure8()
     r0 = ref(0.0)
     c = ABSCModified(ch5.M, ch5.J_NOM)
-    out = simulate_nominal(c, ref, a=1 / ch5.M, J=ch5.J_TRUE, d_f=ch5.D_F, d_tau=ch5.D_TAU, p0=r0.p,
-                           v0=r0.v, t_final=t_final, dt=5e-3, record_every=4, truth=False)
+    out = run_rigid(
+        RigidCase(c, ref, a=1 / ch5.M, J=ch5.J_TRUE, d_f=ch5.D_F, d_tau=ch5.D_TAU, p0=r0.p,
+                  v0=r0.v),
+        t_final=t_final, dt=5e-3, record_every=4, truth=False,
+    )
     return ref, out
 
 

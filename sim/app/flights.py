@@ -6,8 +6,8 @@ of ``result.npz``, the status, the metrics, the scenario's own summary.json
 entries and how to plot it. ``sim.app.run.execute`` writes every flight into the
 same run folder.
 
-- :class:`StateFeedbackFlight`: the UAM of the config in the closed loop of
-  ``sim.core.simulator`` (every scenario of Chs. 4-5);
+- :class:`StateFeedbackFlight`: the UAM of the config in the batch engine with
+  K = 1 (``sim.plants.uam``, stepped by ``sim.core.loop``; every scenario of Chs. 4-5);
 - :class:`IbvsFlight`: the bare IBVS vehicle of Table 3.2 in the image-based loop
   of ``sim.vision.closed_loop`` (the scenarios of Ch. 3).
 """
@@ -62,7 +62,7 @@ class Flight:
 
 
 class StateFeedbackFlight:
-    """A UAM under a state-feedback controller (``sim.scenarios.build``, ``Simulator``)."""
+    """A UAM under a state-feedback controller (``sim.scenarios.build``, the engine)."""
 
     def __init__(self, cfg: RunConfig):
         self.cfg = cfg
@@ -82,9 +82,7 @@ class StateFeedbackFlight:
         if view is not None and hasattr(view, "url"):
             print(f"live view: {view.url}", flush=True)
         try:
-            result = setup.simulator.run(
-                setup.q0, setup.v0, cfg["duration"], progress=bar, live=view
-            )
+            result = setup.run(progress=bar, live=view)
         finally:
             bar.close()
             if view is not None and hasattr(view, "close"):

@@ -1,121 +1,97 @@
-"""The simulator's recording: preallocated arrays at the output rate (DESIGN.md § Recording)."""
+"""The batch recorder: preallocated arrays at the output rate (DESIGN.md § Recording).
+
+One float64 buffer ``REC`` (n_out, K, width) holds every recorded field of every
+vehicle; a field is a column range (its offset in ``offsets``), named and shaped by
+a :class:`Field`; the time ``t`` of the samples is shared by the batch. Compiled
+record kernels write one sample of every vehicle at once; nothing in the hot loop
+appends to a list. ``REC`` is made with ``np.zeros``, so the operating system hands
+out its pages only as samples are written.
+
+:meth:`Recorder.case_arrays` cuts one vehicle's slice out as the dict of arrays of a
+``result.npz`` (the names and shapes of today's run folders).
+"""
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from uam_pin.frames import T_FLIP
-from uam_pin.rotations import cross, euler_zyx_from_R
+__all__ = ["Field", "Recorder"]
 
-__all__ = ["Recorder"]
+
+@dataclass(frozen=True)
+class Field:
+    """A recorded quantity: its name, its shape per sample and whether it is a flag."""
+
+    name: str
+    shape: tuple[int, ...] = ()
+    flag: bool = False
+
+    @property
+    def size(self) -> int:
+        return int(np.prod(self.shape, dtype=np.int64)) if self.shape else 1
 
 
 class Recorder:
-    """Preallocated arrays at the output rate (DESIGN.md § Recording)."""
+    """Preallocated samples of K vehicles.
 
-    def __init__(self, n, nq, nv, n_arm, with_payload):
-        self.n, self.i = n, 0
-        z = np.zeros
-        self.a = {
-            "t": z(n),
-            "q": z((n, nq)),
-            "v": z((n, nv)),
-            "p_ned": z((n, 3)),
-            "v_ned": z((n, 3)),
-            "eta": z((n, 3)),
-            "omega_frd": z((n, 3)),
-            "alpha": z((n, n_arm)),
-            "alpha_dot": z((n, n_arm)),
-            "alpha_ref": z((n, n_arm)),
-            "tau_arm": z((n, n_arm)),
-            "p_ref_ned": z((n, 3)),
-            "v_ref_ned": z((n, 3)),
-            "psi_ref": z(n),
-            "u_cmd": z(n),
-            "u_real": z(n),
-            "tau_cmd_frd": z((n, 3)),
-            "tau_real_frd": z((n, 3)),
-            "rotor_thrust": None,
-            "rotor_thrust_cmd": None,
-            "saturated": np.zeros(n, bool),
-            "truth_m": z(n),
-            "truth_J": z((n, 3, 3)),
-            "truth_d_f": z((n, 3)),
-            "v_dot_ned": z((n, 3)),
-            "omega_dot_frd": z((n, 3)),
-            "alpha_ddot": z((n, n_arm)),
-            "truth_d_tau": z((n, 3)),
-            "lyapunov": z(n),
-            "ee_world": None,
-        }
-        if with_payload:
-            self.a["payload_world"] = z((n, 7))
-            self.a["payload_attached"] = np.zeros(n, bool)
-        self.est: dict[str, np.ndarray] = {}
+    Args:
+        fields: the recorded fields, in the order of the result dict.
+        n_out: samples per vehicle at most.
+        K: vehicles.
+        ids: field name -> position in the kernel's offset table (``offsets``); fields
+            a kernel writes but a run does not record get offset -1.
+    """
 
-    def record(
-        self,
-        t,
-        q,
-        v,
-        y,
-        r,
-        u_cmd,
-        tau_cmd,
-        alloc,
-        tau_arm,
-        aref,
-        truth,
-        est,
-        V,
-        ee,
-        payload_pose,
-        attached,
-        accel,
-    ):
-        i, a = self.i, self.a
-        if i >= self.n:
-            return
-        if a["rotor_thrust"] is None:
-            a["rotor_thrust"] = np.zeros((self.n, len(alloc.f)))
-            a["rotor_thrust_cmd"] = np.zeros((self.n, len(alloc.f)))
-        a["t"][i] = t
-        a["q"][i], a["v"][i] = q, v
-        a["p_ned"][i], a["v_ned"][i], a["omega_frd"][i] = y.p, y.v, y.omega
-        try:
-            a["eta"][i] = euler_zyx_from_R(y.R)
-        except ValueError:
-            a["eta"][i] = np.nan
-        a["alpha"][i], a["alpha_dot"][i] = q[7:], v[6:]
-        if aref is not None:
-            a["alpha_ref"][i] = aref
-        a["tau_arm"][i] = tau_arm
-        a["p_ref_ned"][i], a["v_ref_ned"][i], a["psi_ref"][i] = r.p, r.v, r.psi
-        a["u_cmd"][i], a["tau_cmd_frd"][i] = u_cmd, tau_cmd
-        a["u_real"][i], a["tau_real_frd"][i] = alloc.u, alloc.tau_frd
-        a["rotor_thrust"][i], a["rotor_thrust_cmd"][i] = alloc.f, alloc.f_cmd
-        a["saturated"][i] = alloc.saturated
-        a["truth_m"][i], a["truth_J"][i] = truth.m, truth.J
-        a["truth_d_f"][i], a["truth_d_tau"][i] = truth.d_f, truth.d_tau
-        a["lyapunov"][i] = V
-        a["v_dot_ned"][i] = y.R @ (T_FLIP @ (accel[0:3] + cross(v[3:6], v[0:3])))
-        a["omega_dot_frd"][i] = T_FLIP @ accel[3:6]
-        a["alpha_ddot"][i] = accel[6:]
-        if ee is not None:
-            if a["ee_world"] is None:
-                a["ee_world"] = np.zeros((self.n, 3))
-            a["ee_world"][i] = ee
-        if payload_pose is not None:
-            a["payload_world"][i] = payload_pose
-            a["payload_attached"][i] = attached
-        for name, value in est.items():
-            value = np.asarray(value, float)
-            if name not in self.est:
-                self.est[name] = np.full((self.n, *value.shape), np.nan)
-            self.est[name][i] = value
+    def __init__(self, fields: list[Field], n_out: int, K: int, ids: dict[str, int]):
+        self.fields = [f for f in fields]
+        self.n_out, self.K = int(n_out), int(K)
+        self.offsets = np.full(len(ids), -1, dtype=np.int64)
+        self.slices: dict[str, tuple[int, int]] = {}
+        off = 0
+        for f in self.fields:
+            if f.name == "t":  # the time grid is shared: ``self.t``
+                continue
+            self.slices[f.name] = (off, off + f.size)
+            if f.name in ids:
+                self.offsets[ids[f.name]] = off
+            off += f.size
+        self.width = off
+        self.REC = np.zeros((self.n_out, self.K, self.width))
+        self.t = np.zeros(self.n_out)
+        self.n_rec = np.zeros(self.K, dtype=np.int64)  # samples recorded, per vehicle
+        self.i = 0  # the next sample
+
+    @staticmethod
+    def bytes_per_sample(fields: list[Field]) -> int:
+        """Memory of one vehicle's sample [bytes]."""
+        return 8 * sum(f.size for f in fields if f.name != "t")
+
+    def advance(self, t: float, active: np.ndarray | None = None) -> None:
+        """Close sample i at time t (``n_rec`` of the active vehicles = i + 1, unless the
+        record kernel already set it: ``active`` None)."""
+        self.t[self.i] = t
+        if active is not None:
+            self.n_rec[active] = self.i + 1
         self.i += 1
 
-    def arrays(self) -> dict[str, np.ndarray]:
-        out = {k: v[: self.i] for k, v in self.a.items() if v is not None}
-        out.update({f"est_{k}": v[: self.i] for k, v in self.est.items()})
+    def column(self, k: int, name: str) -> np.ndarray:
+        """Vehicle k's recorded samples of field ``name`` (a view), (n, size)."""
+        a, b = self.slices[name]
+        return self.REC[: self.n_rec[k], k, a:b]
+
+    def case_arrays(self, k: int, skip: tuple[str, ...] = ()) -> dict[str, np.ndarray]:
+        """Vehicle k's arrays: name -> (n, *shape) (copies; flags as bool)."""
+        n = int(self.n_rec[k])
+        out: dict[str, np.ndarray] = {}
+        for f in self.fields:
+            if f.name in skip:
+                continue
+            if f.name == "t":
+                out["t"] = self.t[:n].copy()
+                continue
+            a, b = self.slices[f.name]
+            x = self.REC[:n, k, a:b].reshape((n, *f.shape))
+            out[f.name] = x.astype(bool) if f.flag else x.copy()
         return out

@@ -1,4 +1,4 @@
-"""Build a ready-to-run Simulator from a validated RunConfig (no I/O, no simulation)."""
+"""Build a ready-to-run vehicle of the engine from a validated RunConfig (no I/O, no simulation)."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ from controllers import make_controller
 from controllers.arm_pid import ArmPID
 from sim.core.actuators import Mixer
 from sim.core.disturbances import disturbance_for
+from sim.core.loop import Timing
 from sim.core.payload import PayloadEvents
-from sim.core.simulator import Simulator
 from sim.kinematics.arm_tuning import auto_arm_gains
+from sim.plants.uam import CaseResult, UamCase, run_cases
 from sim.references.arm import check_within_limits, is_thesis_arm
 from sim.scenarios.arm_profiles import arm_reference_for
 from sim.scenarios.config import RunConfig
@@ -23,18 +24,51 @@ from uam_pin import UAM
 from uam_pin.errors import ConfigError
 from uam_pin.frames import T_FLIP, W_of_eta, from_thesis
 
-__all__ = ["Setup", "build"]
+__all__ = ["Setup", "build", "timing_of"]
 
 
 @dataclass
 class Setup:
-    """Everything a run needs: the plant, the simulator, the initial state and scene."""
+    """Everything a run needs: the vehicle of the engine and how the config runs it.
+
+    Attributes:
+        uam: the plant model; case: the vehicle (``sim.plants.uam.UamCase``: controllers,
+            references, mixer, disturbance, payload, initial state); timing: its time grid;
+        mode, integrator, control_dt: as the config; scene: summary.json's ``scene``.
+    """
 
     uam: UAM
-    simulator: Simulator
-    q0: np.ndarray
-    v0: np.ndarray
+    case: UamCase
+    timing: Timing
+    mode: str = "sampled"
+    integrator: str = "rk4"
+    control_dt: float = 1e-3
     scene: dict = field(default_factory=dict)
+
+    @property
+    def q0(self) -> np.ndarray:
+        return self.case.q0
+
+    @property
+    def v0(self) -> np.ndarray:
+        return self.case.v0
+
+    def run(self, *, record_truth: bool = True, progress=None, live=None) -> CaseResult:
+        """Fly this one vehicle (the batch engine with K = 1)."""
+        return run_cases([self.case], self.timing, mode=self.mode, integrator=self.integrator,
+                         control_dt=self.control_dt, record_truth=record_truth,
+                         progress=progress, live=live)[0]  # fmt: skip
+
+
+def timing_of(cfg: RunConfig) -> Timing:
+    """The time grid of a config: physics steps, control and recording every k steps."""
+    dt = float(cfg["dt"])
+    return Timing(
+        dt=dt,
+        n_steps=int(round(float(cfg["duration"]) / dt)),
+        ctrl_every=max(1, int(round(float(cfg["control_dt"]) / dt))),
+        out_every=max(1, int(round(1.0 / (float(cfg["output_rate"]) * dt)))),
+    )
 
 
 def _reference(cfg: RunConfig, uam):
@@ -131,24 +165,6 @@ def build(cfg: RunConfig) -> Setup:
     payload, scene = _payload(cfg, uam, reference)
     arm_ctrl, aref = _arm(cfg, uam)
     disturbance = disturbance_for(cfg["disturbance"], uam.total_mass, uam.vehicle_mass)
-    sim = Simulator(
-        uam,
-        controller,
-        reference,
-        Mixer(uam.rotors),
-        arm_ctrl,
-        aref,
-        disturbance,
-        dt=cfg["dt"],
-        control_dt=cfg["control_dt"],
-        mode=cfg["mode"],
-        integrator=cfg["integrator"],
-        output_rate=cfg["output_rate"],
-        motor_time_constant=cfg["motor_time_constant"],
-        payload=payload,
-        max_position_m=cfg["max_position_m"],
-        max_tilt_deg=cfg["max_tilt_deg"],
-    )
     init = cfg["initial"]
     if "alpha" in init:
         alpha0 = np.asarray(init["alpha"], float)
@@ -166,4 +182,13 @@ def build(cfg: RunConfig) -> Setup:
     eta_dot0 = np.linalg.solve(W_of_eta(np.asarray(init["eta"])), np.asarray(init["omega_frd"]))
     xdot0 = np.concatenate([init["v_ned"], eta_dot0, alpha_dot0])
     q0, v0 = from_thesis(x0, xdot0)
-    return Setup(uam, sim, q0, v0, scene)
+    case = UamCase(
+        uam=uam, controller=controller, reference=reference, mixer=Mixer(uam.rotors),
+        q0=np.asarray(q0, float), v0=np.asarray(v0, float), arm_controller=arm_ctrl,
+        arm_reference=aref, disturbance=disturbance, payload=payload,
+        motor_time_constant=float(cfg["motor_time_constant"]),
+        max_position_m=float(cfg["max_position_m"]), max_tilt_deg=float(cfg["max_tilt_deg"]),
+        scene=scene,
+    )  # fmt: skip
+    return Setup(uam, case, timing_of(cfg), cfg["mode"], cfg["integrator"],
+                 float(cfg["control_dt"]), scene)  # fmt: skip

@@ -6,7 +6,8 @@ What it measures, each several times (median / min / max):
   timed (CPU time, like the step) right before every closed-loop measurement of
   the same UAM, so that the ratio compares two numbers of the same process and
   moment (absolute times on shared machines drift by 20-40 % between processes);
-- ``step_us``: one closed-loop step of ``Simulator.run`` [us] = CPU time / steps
+- ``step_us``: one closed-loop step of the engine with K = 1 (``Setup.run``) [us] =
+  CPU time / steps
   (``step_wall_us``: the same in wall time),
   with physics (RK4 or semi-implicit Euler), controller, arm PID, mixer and the
   recording at 200 Hz, on the ``figure8-moving-arm`` scenario (thesis start 3 m
@@ -25,6 +26,7 @@ is skipped with a note). The result goes to ``bench.json``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -120,13 +122,14 @@ def _closed_loop(arm, controller, integrator, steps, repeat, aba_number) -> dict
     """Time ``repeat`` runs of ``steps`` closed-loop steps; ratios to aba of the same moment."""
     duration = steps * 1e-3
     setup = _setup(arm, controller, integrator, duration)
-    sim = setup.simulator
-    sim.run(setup.q0, setup.v0, min(duration, 0.05))  # warm-up: lazy imports, first calls
+    warm = dataclasses.replace(setup, timing=dataclasses.replace(
+        setup.timing, n_steps=min(setup.timing.n_steps, 50)))  # fmt: skip
+    warm.run()  # warm-up: lazy imports, first calls, kernels from numba's cache
     step_us, wall_us, aba_us, ratios, statuses = [], [], [], [], set()
     for _ in range(repeat):
         aba = _bare_aba_us(setup, aba_number)
         cpu0 = time.process_time()
-        result = sim.run(setup.q0, setup.v0, duration)
+        result = setup.run()
         cpu = time.process_time() - cpu0
         n = max(result.steps, 1)
         step_us.append(cpu / n * 1e6)

@@ -16,7 +16,7 @@ from random_reference import random_reference as _ref_at
 import controllers.absc as absc
 from controllers.absc import ABSC
 from controllers.regressors import Jv_from_J
-from sim.plants.nominal import simulate_nominal
+from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8
 from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
@@ -138,8 +138,11 @@ def _run(bw, t_final=6.0, dt=2e-3):
     r0 = ref(0.0)
     c = ABSC(M, J_NOM, bandwidth_rad_s=bw)
     y0 = VehicleState(p=r0.p, v=r0.v, R=np.eye(3), omega=np.zeros(3))
-    res = simulate_nominal(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v,
-                           t_final=t_final, dt=dt, xc0=c.x0_for(0.0, y0, r0))
+    res = run_rigid(
+        RigidCase(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v,
+                  xc0=c.x0_for(0.0, y0, r0)),
+        t_final=t_final, dt=dt,
+    )
     assert res["status"] == "completed"
     n = len(res["t"])
     rise, diss, e = np.zeros(n), np.zeros(n), np.zeros((n, 3))
@@ -208,9 +211,11 @@ def tracking_run():
     r0 = ref(0.0)
     c = ABSC(M, J_NOM)
     y0 = VehicleState(p=r0.p, v=r0.v, R=np.eye(3), omega=np.zeros(3))
-    res = simulate_nominal(c, ref, a=1 / M, J=J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3),
-                           p0=r0.p, v0=r0.v, t_final=25.0, dt=5e-3, record_every=4,
-                           xc0=c.x0_for(0.0, y0, r0), truth=False)
+    res = run_rigid(
+        RigidCase(c, ref, a=1 / M, J=J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3), p0=r0.p, v0=r0.v,
+                  xc0=c.x0_for(0.0, y0, r0)),
+        t_final=25.0, dt=5e-3, record_every=4, truth=False,
+    )
     return c, ref, res
 
 
@@ -245,9 +250,11 @@ def test_figure8_position_and_yaw_below_1e3_with_faster_inertia_adaptation():
     r0 = ref(0.0)
     c = ABSC(M, J_NOM, gains={"Gamma": 0.02})
     y0 = VehicleState(p=r0.p, v=r0.v, R=np.eye(3), omega=np.zeros(3))
-    res = simulate_nominal(c, ref, a=1 / M, J=J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3),
-                           p0=r0.p, v0=r0.v, t_final=30.0, dt=5e-3, record_every=4,
-                           xc0=c.x0_for(0.0, y0, r0), truth=False)
+    res = run_rigid(
+        RigidCase(c, ref, a=1 / M, J=J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3), p0=r0.p, v0=r0.v,
+                  xc0=c.x0_for(0.0, y0, r0)),
+        t_final=30.0, dt=5e-3, record_every=4, truth=False,
+    )
     assert res["status"] == "completed"
     t = res["t"]
     e_p = np.linalg.norm(res["p"] - np.array([ref(tt).p for tt in t]), axis=1)

@@ -7,7 +7,7 @@ Two kinds of tests:
   difference ``(V(X + h X_dot, t + h) - V(X - h X_dot, t - h)) / 2h`` (error
   O(h^2)), against the closed form the re-derived laws give (eqs. 5.78, 5.85).
   A wrong sign or index in any law (e.g. the printed 5.84b or 5.38) breaks them;
-- closed-loop runs on ``sim.nominal_plant.simulate_nominal`` (continuous
+- closed-loop runs on the rigid plant ``sim.plants.rigid.run_rigid`` (continuous
   execution, RK4).
 """
 
@@ -19,7 +19,7 @@ from random_reference import random_reference as _ref_at
 
 from controllers.absc_modified import ABSCModified
 from controllers.regressors import Jv_from_J
-from sim.plants.nominal import simulate_nominal
+from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8
 from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
@@ -187,8 +187,10 @@ def fig8_run():
     ref = Figure8()
     r0 = ref(0.0)
     c = ABSCModified(M, J_NOM)
-    res = simulate_nominal(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v,
-                           t_final=5.0, dt=2e-3)
+    res = run_rigid(
+        RigidCase(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v),
+        t_final=5.0, dt=2e-3,
+    )
     return c, ref, res
 
 
@@ -225,9 +227,11 @@ def test_projection_keeps_a_hat_above_floor_and_records_it():
     ref = Figure8()
     r0 = ref(0.0)
     floor = 1.2 / M
-    kw = dict(a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v, t_final=4.0, dt=4e-3)
-    on = simulate_nominal(ABSCModified(M, J_NOM, a_hat_min=floor), ref, **kw)
-    off = simulate_nominal(ABSCModified(M, J_NOM, a_hat_min=floor, projection=False), ref, **kw)
+    kw = dict(a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v)
+    on = run_rigid(RigidCase(ABSCModified(M, J_NOM, a_hat_min=floor), ref, **kw),
+                   t_final=4.0, dt=4e-3)  # fmt: skip
+    off = run_rigid(RigidCase(ABSCModified(M, J_NOM, a_hat_min=floor, projection=False), ref,
+                              **kw), t_final=4.0, dt=4e-3)  # fmt: skip
     assert np.min(on["estimates"]["a_hat"]) >= floor - 1e-12
     assert on["estimates"]["proj_a_time"][-1] > 0.5
     assert np.min(off["estimates"]["a_hat"]) < floor - 0.01
@@ -258,8 +262,10 @@ def test_figure8_tracking_table_5_1():
     ref = Figure8()
     r0 = ref(0.0)
     c = ABSCModified(M, J_NOM)
-    res = simulate_nominal(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v,
-                           t_final=30.0, dt=5e-3, record_every=4, truth=False)
+    res = run_rigid(
+        RigidCase(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v),
+        t_final=30.0, dt=5e-3, record_every=4, truth=False,
+    )
     assert res["status"] == "completed"
     t, e_p, e_psi = _errors(res, ref)
     late = t >= 20.0
@@ -273,8 +279,10 @@ def test_disturbance_box_projection_bounds_the_estimate_and_records_it():
     ref = Figure8()
     r0 = ref(0.0)
     c = ABSCModified(M, J_NOM, d_tau_max=0.1)
-    res = simulate_nominal(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v,
-                           t_final=3.0, dt=4e-3, truth=False)
+    res = run_rigid(
+        RigidCase(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=r0.p, v0=r0.v),
+        t_final=3.0, dt=4e-3, truth=False,
+    )
     assert res["status"] == "completed"
     est = res["estimates"]
     assert np.max(np.abs(est["d_tau_hat"])) <= 0.1 + 1e-12

@@ -11,7 +11,7 @@ from controllers.akbsc import AKBSC
 from controllers.backstepping_common import backstepping_constants
 from controllers.dobsc import DOBSC
 from controllers.udbsc import UDBSC
-from sim.plants.nominal import simulate_nominal
+from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8, Hover
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
@@ -79,9 +79,11 @@ def test_akbsc_tracks_figure8_with_exact_truth():
     r0 = ref(0.0)
     c = make_controller("akbsc", M, J_TRUE)
     assert c.needs_truth
-    res = simulate_nominal(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU,
-                           p0=r0.p + np.array([0.2, -0.2, 0.1]), v0=r0.v, t_final=20.0,
-                           dt=1e-2, record_every=5)
+    res = run_rigid(
+        RigidCase(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU,
+                  p0=r0.p + np.array([0.2, -0.2, 0.1]), v0=r0.v),
+        t_final=20.0, dt=1e-2, record_every=5,
+    )
     assert res["status"] == "completed"
     assert np.max(np.diff(res["V"])) <= 1e-9
     t = res["t"]
@@ -105,8 +107,11 @@ def udbsc_hover():
     """UDBSC at hover under a constant force disturbance (no torque disturbance)."""
     ref = Hover(p_ned=(0.0, 0.0, -1.0), psi=0.3)
     c = UDBSC(M, J_TRUE)
-    res = simulate_nominal(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=np.zeros(3),
-                           p0=np.array([0.0, 0.0, -1.0]), t_final=25.0, dt=1e-2, record_every=10)
+    res = run_rigid(
+        RigidCase(c, ref, a=1 / M, J=J_TRUE, d_f=D_F, d_tau=np.zeros(3),
+                  p0=np.array([0.0, 0.0, -1.0])),
+        t_final=25.0, dt=1e-2, record_every=10,
+    )
     return c, ref, res
 
 
@@ -214,11 +219,10 @@ def test_dobsc_observer_converges_to_constant_disturbance():
     lumped D_f = d_f + (a_c - a) u R e3 instead, and the error still -> 0.
     """
     ref = Hover(p_ned=(0.0, 0.0, -1.0), psi=0.3)
-    kw = dict(a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=np.array([0.1, -0.1, -0.9]),
-              t_final=25.0, dt=1e-2, record_every=10)
+    kw = dict(a=1 / M, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=np.array([0.1, -0.1, -0.9]))
     for errors in ((0.0, 0.0), (0.15, 0.10)):
         c = DOBSC(M, J_TRUE, mass_error=errors[0], inertia_error=errors[1])
-        res = simulate_nominal(c, ref, **kw)
+        res = run_rigid(RigidCase(c, ref, **kw), t_final=25.0, dt=1e-2, record_every=10)
         assert res["status"] == "completed"
         y = VehicleState(p=res["p"][-1], v=res["v"][-1], R=res["R"][-1], omega=res["omega"][-1])
         d_f_hat = res["estimates"]["d_f_hat"][-1]

@@ -187,7 +187,7 @@ def test_akbsc_truth_lowpass_breaks_the_so101_cancellation_loop():
             {"arm_reference": "moving", "gains": {"gamma4": 50.0, "truth_lowpass_s": T}},
         )
         setup = build(cfg)
-        res = setup.simulator.run(setup.q0, setup.v0, cfg["duration"])
+        res = setup.run()
         assert res.status == "completed"
         peaks[T] = float(np.abs(res.arrays["tau_cmd_frd"][:, :2]).max())
     assert peaks[0.0] > 4.0, peaks

@@ -18,7 +18,7 @@ from scipy.integrate import cumulative_simpson
 from controllers import make_controller
 from controllers.ioabsc import DEFAULT_GAINS, IOABSC, force_to_thrust_attitude
 from controllers.regressors import Jv_from_J
-from sim.plants.nominal import simulate_nominal, simulate_translational
+from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8, Hover
 from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, W_of_eta, euler_zyx_from_R
@@ -104,8 +104,10 @@ class PrintedOuterLaws(IOABSC):
 def _outer_run(cls, t_final=8.0, dt=5e-3, **options):
     ref = Figure8()
     ctl = cls(M_TRUE, J_TRUE, **({"thesis_exact": True} | options))
-    out = simulate_translational(ctl, ref, a=1 / M_TRUE, d_f=D_F, p0=P0, t_final=t_final,
-                                 dt=dt, V_method="lyapunov_outer", J=J_TRUE, d_tau=D_TAU)
+    out = run_rigid(
+        RigidCase(ctl, ref, a=1 / M_TRUE, d_f=D_F, p0=P0, J=J_TRUE, d_tau=D_TAU, force_mode=True),
+        t_final=t_final, dt=dt, V_method="lyapunov_outer",
+    )
     return ctl, ref, out
 
 
@@ -148,10 +150,11 @@ class PrintedInnerSigns(IOABSC):
 
 def _inner_run(cls, t_final=2.5, dt=1e-3, **options):
     ctl = cls(M_TRUE, J_TRUE, attitude_reference=_eta_ref, **({"thesis_exact": True} | options))
-    out = simulate_nominal(ctl, Hover(p_ned=(0.0, 0.0, -1.0)), a=1 / M_TRUE, J=J_TRUE,
-                           d_f=D_F, d_tau=D_TAU, p0=[0.0, 0.0, -1.0],
-                           omega0=[0.5, -0.3, 0.2], t_final=t_final, dt=dt,
-                           V_method="lyapunov_inner")
+    out = run_rigid(
+        RigidCase(ctl, Hover(p_ned=(0.0, 0.0, -1.0)), a=1 / M_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU,
+                  p0=[0.0, 0.0, -1.0], omega0=[0.5, -0.3, 0.2]),
+        t_final=t_final, dt=dt, V_method="lyapunov_inner",
+    )
     return ctl, out
 
 
@@ -203,18 +206,21 @@ def test_projection_keeps_a_hat_above_a_min(projection):
     a_min = 0.5 / M_TRUE  # true a = 1/M_TRUE > a_min
     ctl = IOABSC(M_TRUE, J_TRUE, gains={"lambda": 0.02}, projection=projection, a_min=a_min,
                  thesis_exact=True)
-    out = simulate_translational(ctl, Figure8(), a=1 / M_TRUE, d_f=D_F, p0=[0.0, 0.0, 4.0],
-                                 t_final=3.0, dt=5e-3, V_method="lyapunov_outer")
+    out = run_rigid(
+        RigidCase(ctl, Figure8(), a=1 / M_TRUE, d_f=D_F, p0=[0.0, 0.0, 4.0], force_mode=True),
+        t_final=3.0, dt=5e-3, V_method="lyapunov_outer",
+    )
     a_hat = out["estimates"]["a_hat"]
     count = out["estimates"]["projection_count"]
     if projection:
         assert a_hat.min() >= a_min - 1e-15
-        assert count[-1] > 0 and ctl.projection_count == count[-1]
+        assert count[-1] > 0  # counted in xc (the batch law; the object's attribute counts
+        # only its own post_step calls)
         assert np.max(np.diff(out["V"])) <= 1e-8 * out["V"][0]
         assert out["u"].max() < 100.0
     else:
         assert a_hat.min() < 0.0
-        assert count[-1] == 0 and ctl.projection_count == 0
+        assert count[-1] == 0
 
 
 # ------------------------------------------------------------ cascade error floor
@@ -238,9 +244,11 @@ def test_cascade_position_floor_is_the_differentiator_lag():
     for bandwidth in (25.0, 100.0):
         ctl = IOABSC(M_TRUE, J_TRUE, filter_bandwidth=bandwidth, thesis_exact=True)
         xc0, R0 = _on_reference_start(ctl, ref)
-        out = simulate_nominal(ctl, ref, a=1 / M_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU,
-                               p0=ref(0.0).p, v0=ref(0.0).v, R0=R0, xc0=xc0, t_final=6.0,
-                               dt=3e-3, record_every=4, truth=False)
+        out = run_rigid(
+            RigidCase(ctl, ref, a=1 / M_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=ref(0.0).p,
+                      v0=ref(0.0).v, R0=R0, xc0=xc0),
+            t_final=6.0, dt=3e-3, record_every=4, truth=False,
+        )
         assert out["status"] == "completed"
         e_p = np.linalg.norm(out["p"] - np.array([ref(s).p for s in out["t"]]), axis=1)
         floors.append(np.max(e_p[out["t"] >= 3.0]))
@@ -256,8 +264,10 @@ def test_saturated_outer_loop_V2_nonincreasing():
     ref = Figure8()
     ctl = IOABSC(M_TRUE, J_TRUE)
     assert ctl.z1_max == 1.0 and not ctl.thesis_exact
-    out = simulate_translational(ctl, ref, a=1 / M_TRUE, d_f=D_F, p0=P0, t_final=6.0, dt=5e-3,
-                                 V_method="lyapunov_outer")
+    out = run_rigid(
+        RigidCase(ctl, ref, a=1 / M_TRUE, d_f=D_F, p0=P0, force_mode=True),
+        t_final=6.0, dt=5e-3, V_method="lyapunov_outer",
+    )
     V = out["V"]
     assert np.max(np.diff(V)) <= 1e-8 * V[0], np.max(np.diff(V))
     z1 = out["p"] - np.array([ref(t).p for t in out["t"]])
@@ -273,10 +283,11 @@ def test_saturated_inner_loop_V_omega2_nonincreasing():
     """Default z_eta_max = 0.5 rad: V_w,2 with sum c^2 log cosh(z_eta/c) is non-increasing at
     the rate -k_eta|s_eta|^2 - k_omega|z_omega|^2 from a 1 rad yaw / 0.6 rad roll error."""
     ctl = IOABSC(M_TRUE, J_TRUE, attitude_reference=_eta_ref)
-    out = simulate_nominal(ctl, Hover(p_ned=(0.0, 0.0, -1.0)), a=1 / M_TRUE, J=J_TRUE,
-                           d_f=D_F, d_tau=D_TAU, p0=[0.0, 0.0, -1.0],
-                           R0=R_from_euler_zyx(np.array([0.6, -0.5, 1.0])), t_final=1.5,
-                           dt=1e-3, V_method="lyapunov_inner")
+    out = run_rigid(
+        RigidCase(ctl, Hover(p_ned=(0.0, 0.0, -1.0)), a=1 / M_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU,
+                  p0=[0.0, 0.0, -1.0], R0=R_from_euler_zyx(np.array([0.6, -0.5, 1.0]))),
+        t_final=1.5, dt=1e-3, V_method="lyapunov_inner",
+    )
     V = out["V"]
     assert np.max(np.diff(V)) <= 1e-8 * V[0], np.max(np.diff(V))
     c = ctl.z_eta_max
@@ -299,9 +310,11 @@ def test_box_projection_of_disturbance_estimates():
     """|d_tau_hat_i| <= d_tau_max under a torque disturbance outside the box (counted), and the
     thesis_exact switch removes every robustness option."""
     ctl = IOABSC(M_TRUE, J_TRUE, attitude_reference=_eta_ref, d_tau_max=0.1)
-    out = simulate_nominal(ctl, Hover(p_ned=(0.0, 0.0, -1.0)), a=1 / M_TRUE, J=J_TRUE,
-                           d_f=D_F, d_tau=[0.3, -0.3, 0.0], p0=[0.0, 0.0, -1.0],
-                           t_final=1.0, dt=2e-3, truth=False)
+    out = run_rigid(
+        RigidCase(ctl, Hover(p_ned=(0.0, 0.0, -1.0)), a=1 / M_TRUE, J=J_TRUE, d_f=D_F,
+                  d_tau=[0.3, -0.3, 0.0], p0=[0.0, 0.0, -1.0]),
+        t_final=1.0, dt=2e-3, truth=False,
+    )
     d_tau_hat = out["estimates"]["d_tau_hat"]
     assert np.max(np.abs(d_tau_hat)) <= 0.1 + 1e-15
     assert np.max(np.abs(d_tau_hat[:, :2])) == pytest.approx(0.1)

@@ -26,7 +26,7 @@ import numpy as np
 
 from controllers.ioabsc import IOABSC
 from controllers.regressors import Jv_from_J
-from sim.plants.nominal import simulate_nominal, simulate_translational
+from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8, Hover
 from uam_pin.frames import euler_zyx_from_R
 
@@ -53,8 +53,10 @@ def pe_measures(t: np.ndarray, F: np.ndarray, t0: float, window: float) -> tuple
 
 def _force_run(ref, t_final):
     ctl = IOABSC(M_TRUE, J_TRUE, thesis_exact=True)
-    out = simulate_translational(ctl, ref, a=A_TRUE, d_f=D_F, p0=P0, t_final=t_final, dt=0.04,
-                                 record_every=3, V_method="lyapunov_outer")
+    out = run_rigid(
+        RigidCase(ctl, ref, a=A_TRUE, d_f=D_F, p0=P0, force_mode=True),
+        t_final=t_final, dt=0.04, record_every=3, V_method="lyapunov_outer",
+    )
     assert out["status"] == "completed"
     assert np.max(np.diff(out["V"])) <= 1e-8 * out["V"][0]  # Theorem 4.2.1 throughout
     a_err = np.abs(out["estimates"]["a_hat"] - A_TRUE) / A_TRUE
@@ -108,8 +110,10 @@ def test_figure8_full_cascade_tracking_and_bounded_estimates(capsys):
     floor of the 50 rad/s differentiator lag; see the module docstring), estimates bounded."""
     ref = Figure8()
     ctl = IOABSC(M_TRUE, J_TRUE, thesis_exact=True)
-    out = simulate_nominal(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=P0,
-                           t_final=12.0, dt=3e-3, record_every=4, V_method="lyapunov_inner")
+    out = run_rigid(
+        RigidCase(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=P0),
+        t_final=12.0, dt=3e-3, record_every=4, V_method="lyapunov_inner",
+    )
     assert out["status"] == "completed"
     t = out["t"]
     V = out["V"]

@@ -19,7 +19,7 @@ import pytest
 from test_ioabsc_convergence import A_TRUE, D_F, D_TAU, J_TRUE, M_TRUE, P0
 
 from controllers.ioabsc import IOABSC
-from sim.plants.nominal import simulate_nominal
+from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8
 from uam_pin.errors import ConfigError
 from uam_pin.frames import euler_zyx_from_R
@@ -44,9 +44,11 @@ def _exact_model_floor(differentiator: str) -> float:
     ctl = IOABSC(M_TRUE, J_TRUE, gains=FROZEN, thesis_exact=True, m_hat0_factor=1.0,
                  J_hat0_factor=1.0, differentiator=differentiator)
     y0 = VehicleState(p=r0.p, v=r0.v, R=np.eye(3), omega=np.zeros(3))
-    out = simulate_nominal(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3),
-                           p0=r0.p, v0=r0.v, t_final=12.0, dt=0.01, record_every=5,
-                           xc0=ctl.x0_for(0.0, y0, r0))
+    out = run_rigid(
+        RigidCase(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3), p0=r0.p,
+                  v0=r0.v, xc0=ctl.x0_for(0.0, y0, r0)),
+        t_final=12.0, dt=0.01, record_every=5,
+    )
     assert out["status"] == "completed"
     t, e_p, _ = _errors(out, ref)
     return float(np.max(e_p[t >= 6.0]))
@@ -82,9 +84,11 @@ def test_full_cascade_with_observer_from_the_thesis_start(capsys):
     ref = Figure8()
     ctl = IOABSC(M_TRUE, J_TRUE, thesis_exact=True, differentiator="observer")
     y0 = VehicleState(p=P0, v=np.zeros(3), R=np.eye(3), omega=np.zeros(3))
-    out = simulate_nominal(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=P0,
-                           t_final=30.0, dt=1e-2, record_every=5,
-                           xc0=ctl.x0_for(0.0, y0, ref(0.0)), truth=False)
+    out = run_rigid(
+        RigidCase(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=P0,
+                  xc0=ctl.x0_for(0.0, y0, ref(0.0))),
+        t_final=30.0, dt=1e-2, record_every=5, truth=False,
+    )
     assert out["status"] == "completed"
     t, e_p, e_psi = _errors(out, ref)
     assert np.max(e_p[t < 5.0]) > 1.0 and np.max(e_psi[t < 5.0]) > 2.0  # the far start

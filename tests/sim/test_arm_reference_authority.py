@@ -126,7 +126,7 @@ def test_so101_moving_arm_under_ch4_hovers_unsaturated():
         {"arm_reference": "moving"},
     )
     setup = build(cfg)
-    res = setup.simulator.run(setup.q0, setup.v0, cfg["duration"])
+    res = setup.run()
     assert res.status == "completed"
     a = res.arrays
     late = a["t"] >= 1.0

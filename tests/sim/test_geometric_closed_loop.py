@@ -12,7 +12,8 @@ import numpy as np
 
 from controllers import make_controller
 from sim.core.actuators import Mixer
-from sim.core.simulator import Simulator
+from sim.core.loop import Timing
+from sim.plants.uam import UamCase, run_cases
 from sim.references.vehicle import Figure8
 from uam_pin import UAM
 from uam_pin.frames import from_thesis
@@ -22,19 +23,10 @@ def test_geometric_tracks_figure8_below_1cm_after_10s_on_bare_vehicle():
     uam = UAM.load(vehicle="thesis", arm=None)
     m_nom, J_nom = uam.vehicle_inertia(np.zeros(0))
     controller = make_controller("geometric", m_nom, J_nom)
-    sim = Simulator(
-        uam,
-        controller,
-        Figure8(),
-        Mixer(uam.rotors),
-        dt=1e-3,
-        control_dt=1e-3,
-        mode="sampled",
-        integrator="rk4",
-        output_rate=200.0,
-    )
     q0, v0 = from_thesis(np.array([-2.0, 2.0, 0.0, 0.0, 0.0, 0.0]), np.zeros(6))
-    res = sim.run(q0, v0, 10.5)
+    case = UamCase(uam, controller, Figure8(), Mixer(uam.rotors), q0, v0)
+    # 1 kHz physics and control, recording at 200 Hz, 10.5 s
+    (res,) = run_cases([case], Timing(dt=1e-3, n_steps=10500, ctrl_every=1, out_every=5))
     assert res.status == "completed", res.reason
     a = res.arrays
     t = a["t"]

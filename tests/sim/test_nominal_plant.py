@@ -1,4 +1,4 @@
-"""Tests of the nominal rigid-vehicle plant (sim/nominal_plant.py) against exact solutions."""
+"""Tests of the rigid-vehicle plant of the proofs (sim/plants/rigid.py) against exact solutions."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from controllers.base import Controller
-from sim.plants.nominal import project_to_so3, simulate_nominal, simulate_translational
+from sim.plants.rigid import RigidCase, project_to_so3, run_rigid
 from uam_pin.errors import InputError
 from uam_pin.frames import R_from_euler_zyx
 from uam_pin.model import GRAVITY
@@ -58,8 +58,11 @@ def test_free_fall_with_constant_disturbance_is_exact():
     """u = 0: p(t) = p0 + v0 t + (g e3 + d_f) t^2 / 2 (RK4 is exact on polynomials)."""
     d_f = np.array([0.3, -0.2, 0.1])
     p0, v0 = np.array([1.0, 2.0, -3.0]), np.array([0.5, 0.0, -1.0])
-    out = simulate_nominal(ConstantCommand(), hover_ref, a=1 / 1.6, J=np.eye(3), d_f=d_f,
-                           d_tau=np.zeros(3), p0=p0, v0=v0, t_final=1.0, dt=0.01)
+    out = run_rigid(
+        RigidCase(ConstantCommand(), hover_ref, a=1 / 1.6, J=np.eye(3), d_f=d_f, d_tau=np.zeros(3),
+                  p0=p0, v0=v0),
+        t_final=1.0, dt=0.01,
+    )
     t = out["t"][:, None]
     np.testing.assert_allclose(out["p"], p0 + v0 * t + 0.5 * (GRAVITY * E3 + d_f) * t**2,
                                atol=1e-12)
@@ -75,9 +78,11 @@ def test_constant_thrust_on_tilted_vehicle():
     """v_dot = g e3 - a u R0 e3 + d_f with R0 fixed (omega = 0): thrust acts along -b3."""
     R0 = R_from_euler_zyx(np.array([0.2, -0.3, 1.0]))
     a, u = 1 / 1.8, 20.0
-    out = simulate_nominal(ConstantCommand(u=u), hover_ref, a=a, J=np.diag([0.03, 0.03, 0.05]),
-                           d_f=np.zeros(3), d_tau=np.zeros(3), p0=np.zeros(3), R0=R0,
-                           t_final=0.5, dt=0.01)
+    out = run_rigid(
+        RigidCase(ConstantCommand(u=u), hover_ref, a=a, J=np.diag([0.03, 0.03, 0.05]),
+                  d_f=np.zeros(3), d_tau=np.zeros(3), p0=np.zeros(3), R0=R0),
+        t_final=0.5, dt=0.01,
+    )
     acc = GRAVITY * E3 - a * u * R0 @ E3
     t = out["t"][:, None]
     np.testing.assert_allclose(out["p"], 0.5 * acc * t**2, atol=1e-12)
@@ -90,9 +95,11 @@ def test_constant_torque_spin_up_about_principal_axis():
     J = np.diag([0.03, 0.04, 0.05])
     tau1, d_tau1 = 0.02, 0.01
     R0 = R_from_euler_zyx(np.array([0.0, 0.1, 0.5]))
-    out = simulate_nominal(ConstantCommand(tau=[tau1, 0, 0]), hover_ref, a=1.0, J=J,
-                           d_f=np.zeros(3), d_tau=[d_tau1, 0, 0], p0=np.zeros(3), R0=R0,
-                           t_final=1.0, dt=1e-3)
+    out = run_rigid(
+        RigidCase(ConstantCommand(tau=[tau1, 0, 0]), hover_ref, a=1.0, J=J, d_f=np.zeros(3),
+                  d_tau=[d_tau1, 0, 0], p0=np.zeros(3), R0=R0),
+        t_final=1.0, dt=1e-3,
+    )
     alpha = (tau1 + d_tau1) / J[0, 0]
     np.testing.assert_allclose(out["omega"][:, 0], alpha * out["t"], atol=1e-12)
     np.testing.assert_allclose(out["omega"][:, 1:], 0.0, atol=1e-14)
@@ -109,9 +116,11 @@ def test_torque_free_rigid_body_conserves_energy_and_world_momentum():
     A = rng.normal(size=(3, 3))
     J = 0.02 * (A @ A.T + np.eye(3))
     omega0 = np.array([2.0, -1.0, 3.0])
-    out = simulate_nominal(ConstantCommand(), hover_ref, a=1.0, J=J, d_f=np.zeros(3),
-                           d_tau=np.zeros(3), p0=np.zeros(3), omega0=omega0, t_final=2.0,
-                           dt=1e-3, record_every=10)
+    out = run_rigid(
+        RigidCase(ConstantCommand(), hover_ref, a=1.0, J=J, d_f=np.zeros(3), d_tau=np.zeros(3),
+                  p0=np.zeros(3), omega0=omega0),
+        t_final=2.0, dt=1e-3, record_every=10,
+    )
     energy = 0.5 * np.einsum("ni,ij,nj->n", out["omega"], J, out["omega"])
     h_world = np.einsum("nij,jk,nk->ni", out["R"], J, out["omega"])
     np.testing.assert_allclose(energy, energy[0], rtol=1e-9)
@@ -124,9 +133,11 @@ def test_torque_free_rigid_body_conserves_energy_and_world_momentum():
 def test_time_varying_disturbance_callable_and_post_step():
     """d_f(t) = [t, 0, 0] -> p1 = t^3/6 (exact for RK4); post_step runs after every step."""
     ctl = ConstantCommand(cap=0.125)
-    out = simulate_nominal(ctl, hover_ref, a=1.0, J=np.eye(3),
-                           d_f=lambda t: np.array([t, 0.0, 0.0]), d_tau=np.zeros(3),
-                           p0=np.zeros(3), t_final=1.0, dt=0.01)
+    out = run_rigid(
+        RigidCase(ctl, hover_ref, a=1.0, J=np.eye(3), d_f=lambda t: np.array([t, 0.0, 0.0]),
+                  d_tau=np.zeros(3), p0=np.zeros(3)),
+        t_final=1.0, dt=0.01,
+    )
     np.testing.assert_allclose(out["p"][:, 0], out["t"] ** 3 / 6, atol=1e-12)
     assert ctl.post_calls == 100
     assert out["xc"][:, 0].max() == pytest.approx(0.125)  # clamped by post_step
@@ -134,11 +145,14 @@ def test_time_varying_disturbance_callable_and_post_step():
 
 
 def test_force_mode_applies_force_directly():
-    """simulate_translational: v_dot = g e3 - a F + d_f; the attitude seen realizes F."""
+    """Force mode: v_dot = g e3 - a F + d_f; the attitude seen realizes F."""
     F = np.array([1.0, -2.0, 15.0])
     a, d_f = 1 / 1.6, np.array([0.1, 0.2, -0.3])
-    out = simulate_translational(ConstantCommand(F=F), hover_ref, a=a, d_f=d_f,
-                                 p0=np.array([0.0, 0.0, -1.0]), t_final=1.0, dt=0.01)
+    out = run_rigid(
+        RigidCase(ConstantCommand(F=F), hover_ref, a=a, d_f=d_f, p0=np.array([0.0, 0.0, -1.0]),
+                  force_mode=True),
+        t_final=1.0, dt=0.01,
+    )
     acc = GRAVITY * E3 - a * F + d_f
     t = out["t"][:, None]
     np.testing.assert_allclose(out["p"], np.array([0, 0, -1.0]) + 0.5 * acc * t**2, atol=1e-12)
@@ -148,19 +162,28 @@ def test_force_mode_applies_force_directly():
 
 def test_bad_inputs():
     with pytest.raises(InputError):
-        simulate_nominal(ConstantCommand(), hover_ref, a=1.0, J=np.eye(2), d_f=np.zeros(3),
-                         d_tau=np.zeros(3), p0=np.zeros(3), t_final=1.0, dt=0.1)
+        run_rigid(
+            RigidCase(ConstantCommand(), hover_ref, a=1.0, J=np.eye(2), d_f=np.zeros(3),
+                      d_tau=np.zeros(3), p0=np.zeros(3)),
+            t_final=1.0, dt=0.1,
+        )
     with pytest.raises(InputError):
-        simulate_nominal(ConstantCommand(), hover_ref, a=1.0, J=np.eye(3), d_f=np.zeros(3),
-                         d_tau=np.zeros(3), p0=np.zeros(3), t_final=1.0, dt=-0.1)
+        run_rigid(
+            RigidCase(ConstantCommand(), hover_ref, a=1.0, J=np.eye(3), d_f=np.zeros(3),
+                      d_tau=np.zeros(3), p0=np.zeros(3)),
+            t_final=1.0, dt=-0.1,
+        )
 
     class NoForce(Controller):  # a law with an output but no force_command
         def output(self, t, xc, y, r, truth=None):
             return Command(u=0.0, tau_frd=np.zeros(3))
 
     with pytest.raises(InputError, match="force_command"):
-        simulate_translational(NoForce(), hover_ref, a=1.0, d_f=np.zeros(3), p0=np.zeros(3),
-                               t_final=1.0, dt=0.1)
+        run_rigid(
+            RigidCase(NoForce(), hover_ref, a=1.0, d_f=np.zeros(3), p0=np.zeros(3),
+                      force_mode=True),
+            t_final=1.0, dt=0.1,
+        )
 
 
 def test_project_to_so3():

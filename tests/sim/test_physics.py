@@ -22,9 +22,10 @@ def free_uam():
     return uam
 
 
-def _momentum(uam, data, q, v) -> np.ndarray:
+def _momentum(model, q, v) -> np.ndarray:
     """Total linear and angular momentum about the world origin, world frame (6,)."""
-    pin.computeCentroidalMomentum(uam.model, data, q, v)
+    data = model.createData()
+    pin.computeCentroidalMomentum(model, data, q, v)
     h_com = data.hg  # about the COM, world axes
     com = data.com[0]
     linear = h_com.linear
@@ -42,7 +43,7 @@ def _run_free(uam, dt: float, step, T: float = 1.0, torques=True):
     q, v = from_thesis(rng.normal(size=8) * 0.3, rng.normal(size=8) * 0.5)
     tau = np.zeros(uam.nv)
     t = 0.0
-    m0, e0 = _momentum(uam, data, q, v), None
+    m0, e0 = _momentum(uam.model, q, v), None
     e0 = pin.computeKineticEnergy(uam.model, data, q, v)
     for _ in range(int(round(T / dt))):
         tau[6:] = _joint_torque(t) if torques else 0.0
@@ -52,7 +53,7 @@ def _run_free(uam, dt: float, step, T: float = 1.0, torques=True):
 
         q, v = step(uam.model, q, v, dt, accel)
         t += dt
-    m1 = _momentum(uam, data, q, v)
+    m1 = _momentum(uam.model, q, v)
     e1 = pin.computeKineticEnergy(uam.model, data, q, v)
     return np.abs(m1 - m0).max(), abs(e1 - e0) / e0
 
@@ -151,7 +152,7 @@ def test_logged_coupling_satisfies_eq_2_50_against_logged_accelerations():
 
     cfg = _short("figure8-moving-arm", duration=1.0, disturbance="ch4")
     setup = build(cfg)
-    a = setup.simulator.run(setup.q0, setup.v0, cfg["duration"]).arrays
+    a = setup.run().arrays
     g = np.array([0.0, 0.0, 9.81])
     R = np.array(
         [T_FLIP @ (pin.Quaternion(q[6], *q[3:6]).toRotationMatrix()) @ T_FLIP for q in a["q"]]
@@ -168,19 +169,24 @@ def test_logged_coupling_satisfies_eq_2_50_against_logged_accelerations():
 
 def test_payload_grasp_conserves_momentum():
     """A cube at rest joins the arm (perfectly inelastic): total momentum is unchanged."""
+    from sim.plants.uam import UamClosedLoop
     from sim.scenarios.build import build
 
     setup = build(_short("pick-and-place", duration=0.01))
-    sim = setup.simulator
+    system = UamClosedLoop([setup.case], setup.timing)
     rng = np.random.default_rng(3)
     q, v = from_thesis(rng.normal(size=8) * 0.3, rng.normal(size=8))
-    data = sim.model.createData()
-    before = _momentum(setup.uam, data, q, v)  # the cube at rest adds nothing
-    v_after = sim.grasp(q, v)
-    after = _momentum(setup.uam, data, q, v_after)
+    system.Q[0], system.V[0] = q, v
+    before = _momentum(setup.uam.model, q, v)  # the cube at rest adds nothing
+    system.grasp(0, 0.0)
+    v_after = system.V[0].copy()
+    holding = system.plant.group_of[0].model  # the model of the group with the cube
+    assert holding.inertias[3].mass > setup.uam.model.inertias[3].mass
+    after = _momentum(holding, q, v_after)
     assert np.abs(after - before).max() < 1e-12
     assert np.abs(v_after - v).max() > 1e-3  # the velocity did jump
-    sim.release()
+    system.release(0, 0.0)
+    assert system.plant.group_of[0].model.inertias[3] == setup.uam.model.inertias[3]
 
 
 def test_time_varying_mass_is_a_plant_side_change_seen_in_the_truth():
@@ -190,7 +196,7 @@ def test_time_varying_mass_is_a_plant_side_change_seen_in_the_truth():
 
     cfg = _short("hover", duration=1.5, disturbance="eq4.30")
     setup = build(cfg)
-    a = setup.simulator.run(setup.q0, setup.v0, cfg["duration"]).arrays
+    a = setup.run().arrays
     uam = setup.uam
     expected = uam.total_mass + uam.vehicle_mass * (
         np.array([mass_factor_eq_4_30(t) for t in a["t"]]) - 1.0

@@ -11,7 +11,7 @@ status.
 The engine differs from the old loops at round-off level on purpose: ABA in
 Pinocchio's WORLD convention (bitwise that of ``abaInParallel``, so a case does not
 depend on its batch; the old LOCAL call differs by ~1e-13), its own compiled SE(3)
-integrate and chart rate (``sim.engine.lie``, equal to ``pin.integrate`` and
+integrate and chart rate (``sim.core.lie``, equal to ``pin.integrate`` and
 ``pin.dIntegrate`` to 2e-16 / 2e-15), Newton's polar factor for the rigid plant's
 SO(3) projection instead of an SVD. The cases below agree to ~1e-13.
 
@@ -115,8 +115,8 @@ def _full_params():
 
 @pytest.mark.parametrize("case", _full_params())
 def test_full_simulator_case_reproduces_simulator_run(case, reference):
-    from sim.engine.batch import run_batch
-    from sim.run import resolve_config
+    from sim.app.batch import run_batch
+    from sim.app.run import resolve_config
 
     name = mr.case_name(case)
     overrides = {k: v for k, v in case.items() if k not in ("scenario", "every")}
@@ -131,8 +131,8 @@ def test_full_simulator_case_reproduces_simulator_run(case, reference):
                                   for c in mr.nominal_cases()])  # fmt: skip
 def test_rigid_plant_case_reproduces_simulate_nominal(case, reference):
     from controllers import make_controller
-    from sim.engine.rigid import RigidCase, run_rigid
-    from sim.references import Figure8, Hover
+    from sim.plants.rigid import RigidCase, run_rigid
+    from sim.references.vehicle import Figure8, Hover
 
     name = mr.case_name(case)
     ctl = make_controller(case["controller"], mr.M_NOM, mr.J_NOM)
@@ -179,8 +179,8 @@ RESULT_KEYS_HOVER_ABSC = {
 
 
 def test_result_arrays_have_todays_names_order_and_shapes():
-    from sim.engine.batch import run_batch
-    from sim.run import resolve_config
+    from sim.app.batch import run_batch
+    from sim.app.run import resolve_config
 
     cfg = resolve_config("hover", {"duration": 0.05, "controller": "absc"}, None)
     arrays = run_batch([cfg])[0].arrays

@@ -13,9 +13,9 @@ import dataclasses
 import numpy as np
 import pytest
 
-from sim.engine.batch import build_case, run_batch, run_cases, timing_of
-from sim.engine.status import RunStatus
-from sim.run import resolve_config
+from sim.app.batch import build_case, run_batch, run_cases, timing_of
+from sim.app.run import resolve_config
+from sim.core.status import RunStatus
 
 DURATION = 0.3
 

@@ -38,13 +38,13 @@ import math
 import numpy as np
 import pinocchio as pin
 
-from sim.engine.integrators import (
+from sim.core.integrators import (
     euler_finish_row,
     rk4_finish_row,
     rk4_prepare_row,
     workspace_size,
 )
-from sim.engine.lie import layout_of_model
+from sim.core.lie import layout_of_model
 from uam_pin.errors import InputError
 from uam_pin.jit import njit
 from uam_pin.model import base_wrench_row, coupling_rows, mass_rows
@@ -80,7 +80,7 @@ def tau_row(q, inp, tau):
 @njit(cache=True)
 def stage_kernel(s, dt, layout, nxi, Q, V, A, W, QS, VS, IN, TAU, active):
     """RK4 stage s: for s = 1 the generalized force at (Q, V); for s = 2..4 the stage
-    state (QS, VS) from stage s - 1 (``sim.engine.integrators``) and its force."""
+    state (QS, VS) from stage s - 1 (``sim.core.integrators``) and its force."""
     for k in range(Q.shape[0]):
         if active[k]:
             if s == 1:

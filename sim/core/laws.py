@@ -138,11 +138,24 @@ class KernelLaw(PythonLaw):
             raise ValueError(f"one kernel law per batch, got {sorted(keys)}")
         self.law = self.controllers[0].batch_law()
         self.P = np.ascontiguousarray(np.stack([c.params() for c in self.controllers]))
+        #: vehicles whose parameter row changes with time (``params_at``)
+        self.varying = [k for k, c in enumerate(self.controllers) if c.params_vary()]
+        self._p_t = math.nan
+
+    def refresh(self, t: float) -> None:
+        """The time-varying parameter rows at t (``KernelController.params_at``)."""
+        if self.varying and t != self._p_t:
+            for k in self.varying:
+                self.P[k] = self.controllers[k].params_at(t)
+            self._p_t = t
 
     def call(self, XC, Y, REF, TR, CMD, XCD, active) -> tuple:
+        if self.varying:
+            return self.evaluate, (XC, Y, REF, TR, CMD, XCD, active)
         return self.law.evaluate, (XC, Y, REF, TR, self.P, CMD, XCD, active)
 
     def evaluate(self, t, XC, Y, REF, TR, CMD, XCD, active) -> None:
+        self.refresh(t)
         self.law.evaluate(float(t), XC, Y, REF, TR, self.P, CMD, XCD, active)
 
     def project(self, t, XC, active) -> None:
@@ -151,6 +164,7 @@ class KernelLaw(PythonLaw):
 
     def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
         if self.law.lyapunov is not None and self.lyapunov_method == "lyapunov":
+            self.refresh(t)
             self.law.lyapunov(float(t), XC, Y, REF, TR, self.P, OUT, active)
         else:
             super().lyapunov(t, XC, Y, REF, TR, OUT, active)
@@ -169,11 +183,20 @@ class KernelLaw(PythonLaw):
         return {name: np.asarray(value, dtype=float) for name, value in out.items()}
 
 
+def _compiled(c) -> bool:
+    """A ``KernelController`` whose law is its batch kernel: its class keeps the base's
+    ``output`` and ``derivative`` (a subclass that redefines them, e.g. to change a
+    sign of the law, runs through its methods instead)."""
+    cls = type(c)
+    return (isinstance(c, KernelController) and cls.output is KernelController.output
+            and cls.derivative is KernelController.derivative)  # fmt: skip
+
+
 def vehicle_law(controllers, lyapunov_method: str = "lyapunov"):
-    """:class:`KernelLaw` when every controller is a ``KernelController`` of one kind,
-    else :class:`PythonLaw`."""
+    """:class:`KernelLaw` when every controller is a ``KernelController`` of one kind
+    whose law is its kernel (:func:`_compiled`), else :class:`PythonLaw`."""
     controllers = list(controllers)
-    if all(isinstance(c, KernelController) for c in controllers):
+    if all(_compiled(c) for c in controllers):
         if len({c.batch_key() for c in controllers}) == 1:
             return KernelLaw(controllers, lyapunov_method)
     return PythonLaw(controllers, lyapunov_method)

@@ -23,7 +23,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from sim.engine.lie import layout_of_model
+from sim.core.lie import layout_of_model
 from uam_pin import UAM
 from uam_pin.paths import example_robot_data_share
 
@@ -68,7 +68,7 @@ def test_layouts_name_the_segments(models):
                                   "continuous_chain"])  # fmt: skip
 @pytest.mark.parametrize("scale", [1.0, 1e-2, 1e-4, 0.0])
 def test_integrate_and_chart_rate_equal_pinocchio(models, name, scale):
-    from sim.engine.lie import chart_rate_rows, integrate_rows
+    from sim.core.lie import chart_rate_rows, integrate_rows
 
     model = models[name]
     lay = layout_of_model(model)
@@ -110,7 +110,7 @@ def test_aba_in_parallel_is_bitwise_the_world_aba_not_the_local_one(models):
 
 
 def test_the_plant_groups_agree_with_single_vehicle_aba(models):
-    from sim.engine.multibody import MultibodyPlant
+    from sim.plants.multibody import MultibodyPlant
 
     thesis, flying = UAM.load(), UAM.load(arm="flying_arm_2")
     uams = [thesis, flying, thesis, thesis, flying]
@@ -141,7 +141,7 @@ def test_the_plant_groups_agree_with_single_vehicle_aba(models):
 
 
 def test_truth_rows_equal_coupling_pin_and_the_crba(models):
-    from sim.engine.multibody import MultibodyPlant
+    from sim.plants.multibody import MultibodyPlant
     from uam_pin.model import MASS_ROW_SIZE
     from uam_pin.types import TRUTH_D_F, TRUTH_D_TAU, TRUTH_J, TRUTH_M, TRUTH_SIZE
 
@@ -193,7 +193,7 @@ def test_kernels_compiled_equal_plain_python_bitwise(tmp_path):
 
 @pytest.mark.parametrize("arm", ["thesis", "flying_arm_2", "so100", "so101"])
 def test_end_effector_kinematics_equal_pinocchio(arm):
-    from sim.engine.multibody import frame_chain, frame_rows
+    from sim.plants.multibody import frame_chain, frame_rows
 
     uam = UAM.load(arm=arm, check_thrust=False)
     model, fid = uam.model, uam.ee_frame_id()

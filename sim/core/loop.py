@@ -2,8 +2,8 @@
 
 ``run_loop(system, timing)`` is the only time-stepping loop of the project. A
 *system* is a plant with its controllers, actuators and recorder for K vehicles
-(``sim.engine.closed_loop.UamClosedLoop`` on the Pinocchio multibody plant,
-``sim.engine.rigid.RigidClosedLoop`` on the rigid body of the proofs); the loop
+(``sim.plants.uam.UamClosedLoop`` on the Pinocchio multibody plant,
+``sim.plants.rigid.RigidClosedLoop`` on the rigid body of the proofs); the loop
 decides *when* things happen, the system *how*:
 
     for k in 0..n_steps:                          t = k dt
@@ -32,7 +32,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sim.engine.status import STOP, RunStatus
+from sim.core.interrupt import STOP
+from sim.core.status import RunStatus
 
 __all__ = ["Timing", "LoopOutcome", "run_loop"]
 

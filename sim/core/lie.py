@@ -14,9 +14,9 @@ A plant's configuration ``q`` and velocity ``v`` are cut into segments (its
   ``q = (cos a, sin a)``, ``v = a_dot``, chart coordinate ``xi`` (1);
 - ``SEG_ROTMAT``: a rotation matrix as nine Euclidean coordinates (row-major),
   ``v = omega_body`` (3), ``xi`` (9), ``q_dot = R S(omega)``: the rigid vehicle of
-  the proofs (``sim.engine.rigid``), whose R is integrated as a matrix.
+  the proofs (``sim.plants.rigid``), whose R is integrated as a matrix.
 
-RK4 on the manifold is done in the Munthe-Kaas way (RKMK, ``sim.engine.integrators``):
+RK4 on the manifold is done in the Munthe-Kaas way (RKMK, ``sim.core.integrators``):
 stages live in the chart ``q = integrate(q0, xi)``, whose ODE is
 ``xi_dot = dexp^-1_xi(v)``. For SE(3), ``dexp^-1_xi = (I + E)^-1`` with
 ``E = Jexp6(xi) - I = O(xi)`` (``Jexp6`` = Pinocchio's ``dIntegrate`` with respect to

@@ -14,11 +14,13 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/sim: user_controller
 
 from user_controller import UserPD  # noqa: E402
 
-from sim.engine import closed_loop, integrators, lie, multibody, rigid  # noqa: E402
+from sim.core import integrators, lie  # noqa: E402
+from sim.plants import multibody, rigid  # noqa: E402
+from sim.plants import uam as closed_loop  # noqa: E402
 from uam_pin import UAM  # noqa: E402
 from uam_pin.frames import state_rows_from_pin  # noqa: E402
 from uam_pin.jit import JIT_ENABLED  # noqa: E402
@@ -109,7 +111,7 @@ def main(out_path: str) -> None:
     out["sampled_update"] = np.concatenate([XCu, XAu, TAUu], axis=1)
     # the record kernel
     fields = closed_loop.result_fields(nq, nv, 4, XC.shape[1], payload=True)
-    from sim.engine.recorder import Recorder
+    from sim.core.recorder import Recorder
 
     rec = Recorder(fields, 2, K, closed_loop.FIELD_IDS)
     args = (Q, V, Y, rng.normal(size=(K, REF_SIZE)), CMD, IN, rng.normal(size=(K, 9)),
@@ -149,10 +151,10 @@ def main(out_path: str) -> None:
 
 
 def _loops() -> dict[str, np.ndarray]:
-    from sim.engine.batch import build_case, run_cases, timing_of
-    from sim.engine.rigid import RigidCase, run_rigid_batch
-    from sim.references import Hover
-    from sim.run import resolve_config
+    from sim.app.batch import build_case, run_cases, timing_of
+    from sim.app.run import resolve_config
+    from sim.plants.rigid import RigidCase, run_rigid_batch
+    from sim.references.vehicle import Hover
 
     out = {}
     cfgs = [resolve_config("figure8-moving-arm", {"duration": 0.02, "disturbance": d}, None)

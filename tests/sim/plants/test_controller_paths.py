@@ -16,15 +16,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/sim: user_controller
 
 from user_controller import UserPD  # noqa: E402
 
 from controllers.base import BatchLaw, Controller, KernelController  # noqa: E402
-from sim.engine.batch import build_case, run_cases, timing_of  # noqa: E402
-from sim.engine.laws import KernelLaw, PythonLaw, vehicle_law  # noqa: E402
-from sim.engine.status import RunStatus  # noqa: E402
-from sim.run import resolve_config  # noqa: E402
+from sim.app.batch import build_case, run_cases, timing_of  # noqa: E402
+from sim.app.run import resolve_config  # noqa: E402
+from sim.core.laws import KernelLaw, PythonLaw, vehicle_law  # noqa: E402
+from sim.core.status import RunStatus  # noqa: E402
 from uam_pin.jit import njit  # noqa: E402
 from uam_pin.types import REF_P, REF_V, STATE_OMEGA, STATE_P, STATE_R, STATE_V  # noqa: E402
 
@@ -174,3 +174,14 @@ def test_a_kernel_controller_runs_compiled_and_equals_its_object_view(mode):
             assert a.arrays[key].tobytes() == b.arrays[key].tobytes(), key
     z = [r.arrays["p_ned"][-1, 2] for r in compiled]
     assert np.allclose(z, -1.0, atol=0.05) and len(set(z)) == 3  # three gain sets
+
+
+def test_a_kernel_controller_whose_law_a_subclass_changes_runs_through_its_methods():
+    class Slower(ToyKernel):  # a user's change of the law: its object methods, not the kernel
+        def derivative(self, t, xc, y, r, truth=None):
+            return 0.5 * super().derivative(t, xc, y, r, truth)
+
+    m = 1.8
+    assert isinstance(vehicle_law([ToyKernel(m)]), KernelLaw)
+    assert isinstance(vehicle_law([Slower(m)]), PythonLaw)
+    assert isinstance(vehicle_law([ToyKernel(m), Slower(m)]), PythonLaw)

@@ -1,8 +1,8 @@
 """K UAMs in closed loop on the multibody plant: controllers, arm, actuators, recorder.
 
-The system that ``sim.engine.loop.run_loop`` steps for the full simulator (what
-``Simulator.run`` did for one vehicle). Per vehicle it holds a
-:class:`UamCase` (the objects ``sim.build`` makes from a RunConfig); the batch
+The system that ``sim.core.loop.run_loop`` steps for the full simulator
+(:func:`run_cases`; it replaces ``Simulator.run``). Per vehicle it holds a
+:class:`UamCase` (the objects ``sim.scenarios.build`` makes from a RunConfig); the batch
 state is arrays with a leading axis K: ``Q`` (K, nq), ``V`` (K, nv), controller
 states ``XC`` (K, n_xc), arm controller states ``XA`` (K, n_xa), motor states in
 the mixer.
@@ -12,7 +12,7 @@ A control step (``control``) is: the state rows ``Y`` of (Q, V)
 law, the mixer; in sampled mode the controller states then step by forward Euler
 at ``control_dt`` and are projected (``post_step``), as ``Simulator.run`` did. A
 physics step (``step``) is RK4 on the manifold (or semi-implicit Euler): each stage
-is one compiled call (``sim.engine.multibody.stage_kernel``: the stage state and its
+is one compiled call (``sim.plants.multibody.stage_kernel``: the stage state and its
 generalized force) and one ABA per model group; the last call also checks each
 vehicle for divergence. In continuous mode the controllers are evaluated at every
 stage and their states are part of the RK4.
@@ -34,9 +34,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
-from sim.engine.integrators import rk4_prepare, stage_h, z_euler, z_finish, z_prepare
-from sim.engine.laws import arm_law, vehicle_law
-from sim.engine.multibody import (
+from sim.core.integrators import rk4_prepare, stage_h, z_euler, z_finish, z_prepare
+from sim.core.laws import arm_law, vehicle_law
+from sim.core.loop import Timing, run_loop
+from sim.core.providers import ArmReferenceRows, DisturbanceRows, MixerRows, ReferenceRows
+from sim.core.recorder import Field, Recorder
+from sim.core.status import RunStatus
+from sim.plants.multibody import (
     DIVERGENCE_REASONS,
     IN_ARM,
     IN_CMD,
@@ -50,8 +54,6 @@ from sim.engine.multibody import (
     stage_kernel,
     tau_row,
 )
-from sim.engine.providers import ArmReferenceRows, DisturbanceRows, MixerRows, ReferenceRows
-from sim.engine.recorder import Field, Recorder
 from uam_pin.frames import state_rows_from_pin
 from uam_pin.jit import njit
 from uam_pin.model import MASS_ROW_SIZE
@@ -75,8 +77,8 @@ from uam_pin.types import (
     TRUTH_SIZE,
 )
 
-__all__ = ["UamCase", "UamClosedLoop", "result_fields", "record_kernel", "sampled_update",
-           "FIELD_IDS"]
+__all__ = ["UamCase", "UamClosedLoop", "CaseResult", "run_cases", "result_fields",
+           "record_kernel", "sampled_update", "FIELD_IDS"]
 
 
 @dataclass
@@ -92,7 +94,7 @@ class UamCase:
     arm_controller: object = None
     arm_reference: object = None
     disturbance: object = None
-    payload: object = None  # sim.simulator.PayloadEvents
+    payload: object = None  # sim.core.payload.PayloadEvents
     motor_time_constant: float = 0.0
     max_position_m: float = 100.0
     max_tilt_deg: float = 90.0
@@ -238,7 +240,7 @@ class UamClosedLoop:
 
     Args:
         cases: the K vehicles.
-        timing: ``sim.engine.loop.Timing``.
+        timing: ``sim.core.loop.Timing``.
         mode: "sampled" or "continuous"; integrator: "rk4" or "euler".
         control_dt: controller period [s] (sampled mode).
         record_truth: record truth_m, truth_J, truth_d_f, truth_d_tau and lyapunov.
@@ -404,9 +406,9 @@ class UamClosedLoop:
             if not self.active[j]:
                 continue
             if kind == "grasp" and not self.held[j]:
-                self._grasp(j, t)
+                self.grasp(j, t)
             elif kind == "release" and self.held[j]:
-                self._release(j, t)
+                self.release(j, t)
         self._y_t, self._stage1 = math.nan, False
 
     def control(self, t: float, update: bool) -> None:
@@ -556,8 +558,8 @@ class UamClosedLoop:
                     self.PAY[j, 0:7] = self._rest[j]
                 self.PAY[j, 7] = 1.0 if self.held[j] else 0.0
 
-    def _grasp(self, j: int, t: float) -> None:
-        """Perfectly inelastic grasp of a payload at rest: v+ = M+^-1 M- v-."""
+    def grasp(self, j: int, t: float) -> None:
+        """Vehicle j grasps its payload (at rest, perfectly inelastic): v+ = M+^-1 M- v-."""
         pl, c = self.cases[j].payload, self.cases[j]
         self.plant.apply_time(t)
         M_before = self.plant.mass_matrix(j, self.Q[j])
@@ -570,7 +572,8 @@ class UamClosedLoop:
         self.dist.set_mass(j, float(c.uam.total_mass) + pl.mass)
         self._events[j].append({"t": t, "event": "grasp"})
 
-    def _release(self, j: int, t: float) -> None:
+    def release(self, j: int, t: float) -> None:
+        """Vehicle j releases its payload, which comes to rest at its table height."""
         pl = self.cases[j].payload
         pose = self._held_pose(j, self.plant.frame_placement(j, self.Q[j], self._ee[j]))
         rest = pose.copy()
@@ -596,3 +599,56 @@ class UamClosedLoop:
         for name, value in self.law.estimates(j, xc).items():
             out[f"est_{name}"] = value
         return out
+
+
+@dataclass
+class CaseResult:
+    """One vehicle of a batch: its arrays (today's result.npz content) and how it ended."""
+
+    arrays: dict[str, np.ndarray]
+    status: RunStatus
+    reason: str
+    t_end: float
+    steps: int
+    events: list
+    wall_time_s: float  # of the chunk it ran in
+    index: int = 0
+    batch_size: int = 1  # vehicles of that chunk
+    model_groups: int = 1  # the most model groups of its chunk at one time
+    setup: object = None  # the UamCase it ran
+
+
+def run_cases(cases: list[UamCase], timing: Timing, *, mode="sampled", integrator="rk4",
+              control_dt=None, record_truth=True, n_threads=1, progress=None,
+              live=None, sink=None) -> list[CaseResult]:  # fmt: skip
+    """One lockstep batch of prepared vehicles (``sim.app.batch.run_batch`` builds them
+    from configs and splits them into such batches).
+
+    Args:
+        cases: the vehicles, all able to share ``timing``, mode and integrator.
+        control_dt: the controller period [s] (default dt).
+        record_truth: record truth_m, truth_J, truth_d_f, truth_d_tau and lyapunov.
+        n_threads: threads of Pinocchio's ABA/RNEA pools.
+        progress, live: as ``sim.core.loop.run_loop``.
+        sink: optional callable(j, CaseResult): each case's arrays are cut out of the
+            recording and handed over one at a time (then the list returned is empty).
+    """
+    system = UamClosedLoop(
+        list(cases), timing, mode=mode, integrator=integrator, control_dt=control_dt,
+        record_truth=record_truth, n_threads=n_threads,
+    )  # fmt: skip
+    res = run_loop(system, timing, progress=progress, live=live)
+    n_groups = system.plant.max_groups
+    out = []
+    for j in range(system.K):
+        case = CaseResult(
+            arrays=system.case_arrays(j), status=res.status[j], reason=res.reason[j],
+            t_end=float(res.t_end[j]), steps=int(res.steps[j]), events=res.events[j],
+            wall_time_s=res.wall_time_s, index=j, batch_size=system.K, model_groups=n_groups,
+            setup=cases[j],
+        )  # fmt: skip
+        if sink is None:
+            out.append(case)
+        else:
+            sink(j, case)
+    return out

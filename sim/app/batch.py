@@ -1,8 +1,8 @@
 """``run_batch(configs) -> BatchResult``: many runs, stepped in lockstep where they can be.
 
-Each ``RunConfig`` is built into one vehicle (``sim.build``). Configs that cannot
-step in lockstep go into separate sub-batches, each one run of the loop. The keys
-that split a batch:
+Each ``RunConfig`` is built into one vehicle (``sim.scenarios.build``). Configs that
+cannot step in lockstep go into separate sub-batches, each one run of the loop
+(``sim.plants.uam.run_cases``). The keys that split a batch:
 
 - the time grid: ``dt``, ``control_dt``, ``output_rate``, ``duration``;
 - the execution: ``mode`` (sampled | continuous), ``integrator`` (rk4 | euler);
@@ -15,11 +15,12 @@ initial states, references, disturbances, seeds, payloads, motor lag, divergence
 bounds, even the arm (same nq) or the vehicle (same rotor count), which go into
 different model groups of the plant.
 
-Memory: a sub-batch records (n_out, K, width) float64. It is cut into chunks of at
-most ``max_record_bytes`` (default 2 GB) of recording; the chunks run one after
-another. With ``sink``, every finished case is handed to ``sink(index, case)`` and
-not kept, so a batch of any size stays within one chunk's memory; without it the
-``BatchResult`` holds every case's arrays (about 14 MB per simulated 90 s).
+Memory: a sub-batch records (n_out, K, width) float64, 0.7-1.1 kB per vehicle and
+sample (a 90 s run at 200 Hz: 13-20 MB). It is cut into chunks of at most
+``max_record_bytes`` (default 2 GB) of recording, run one after another. With
+``sink``, every finished case is handed to ``sink(index, case)`` and not kept, so a
+batch of any size stays within one chunk's recording plus one case; without it the
+``BatchResult`` holds every case's arrays.
 """
 
 from __future__ import annotations
@@ -31,34 +32,15 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from controllers.base import KernelController
-from sim.build import build
-from sim.engine.closed_loop import UamCase, UamClosedLoop, result_fields
-from sim.engine.loop import Timing, run_loop
-from sim.engine.recorder import Recorder
-from sim.engine.status import RunStatus
+from sim.core.recorder import Recorder
+from sim.core.status import RunStatus
+from sim.plants.uam import CaseResult, UamCase, result_fields, run_cases
+from sim.scenarios.build import build, timing_of
 
-__all__ = ["CaseResult", "BatchResult", "run_batch", "run_cases", "build_case", "timing_of",
-           "split_key", "MAX_RECORD_BYTES"]  # fmt: skip
+__all__ = ["BatchResult", "run_batch", "build_case", "split_key", "MAX_RECORD_BYTES"]
 
 #: Default bound on the recording of one chunk [bytes].
 MAX_RECORD_BYTES = 2_000_000_000
-
-
-@dataclass
-class CaseResult:
-    """One case of a batch: its arrays (today's result.npz content) and how it ended."""
-
-    arrays: dict[str, np.ndarray]
-    status: RunStatus
-    reason: str
-    t_end: float
-    steps: int
-    events: list
-    wall_time_s: float  # of the chunk it ran in
-    index: int = 0
-    batch_size: int = 1  # vehicles of that chunk
-    model_groups: int = 1  # the most model groups of its chunk at one time
-    setup: object = None  # the UamCase it was built into
 
 
 @dataclass
@@ -81,36 +63,8 @@ class BatchResult:
 
 
 def build_case(cfg) -> UamCase:
-    """The vehicle of one RunConfig (all validation happens here; ``sim.build``)."""
-    setup = build(cfg)
-    s = setup.simulator
-    return UamCase(
-        uam=setup.uam,
-        controller=s.controller,
-        reference=s.reference,
-        mixer=s.mixer,
-        q0=np.asarray(setup.q0, float),
-        v0=np.asarray(setup.v0, float),
-        arm_controller=s.arm_controller,
-        arm_reference=s.arm_reference,
-        disturbance=s.disturbance,
-        payload=s.payload,
-        motor_time_constant=float(cfg["motor_time_constant"]),
-        max_position_m=float(cfg["max_position_m"]),
-        max_tilt_deg=float(cfg["max_tilt_deg"]),
-        scene=setup.scene,
-    )
-
-
-def timing_of(cfg) -> Timing:
-    """The time grid of a config (the same rounding as ``Simulator``)."""
-    dt = float(cfg["dt"])
-    return Timing(
-        dt=dt,
-        n_steps=int(round(float(cfg["duration"]) / dt)),
-        ctrl_every=max(1, int(round(float(cfg["control_dt"]) / dt))),
-        out_every=max(1, int(round(1.0 / (float(cfg["output_rate"]) * dt)))),
-    )
+    """The vehicle of one RunConfig (all validation happens here; ``sim.scenarios.build``)."""
+    return build(cfg).case
 
 
 def split_key(cfg, case: UamCase) -> tuple:
@@ -125,7 +79,8 @@ def split_key(cfg, case: UamCase) -> tuple:
     )  # fmt: skip
 
 
-def _record_bytes(cases: list[UamCase], timing: Timing, truth: bool) -> int:
+def record_bytes(cases: list[UamCase], timing, truth: bool) -> int:
+    """The recording of one vehicle of these cases over ``timing`` [bytes] (at most)."""
     c = cases[0]
     fields = result_fields(
         c.uam.model.nq, c.uam.model.nv, c.mixer.B.shape[1], len(np.asarray(c.controller.x0())),
@@ -147,14 +102,14 @@ def run_batch(
     """Run RunConfigs as batches of lockstep vehicles (module docstring).
 
     Args:
-        configs: a list of ``sim.config.RunConfig``.
+        configs: a list of ``sim.scenarios.config.RunConfig``.
         record_truth: record truth_m, truth_J, truth_d_f, truth_d_tau and lyapunov
             (an oracle controller gets its truth either way).
         n_threads: threads of Pinocchio's ABA/RNEA pools.
         max_record_bytes: recording memory of one chunk.
         sink: optional callable(index, CaseResult) for each finished case, which is
             then not kept in the result.
-        progress, live: as ``sim.engine.loop.run_loop`` (single-case runs).
+        progress, live: as ``sim.core.loop.run_loop`` (for single-case runs).
 
     Raises:
         ConfigError and the other UamError subclasses for bad configs, before any run.
@@ -168,10 +123,11 @@ def run_batch(
     for idx in groups.values():
         cfg0 = configs[idx[0]]
         timing = timing_of(cfg0)
-        per_vehicle = max(1, _record_bytes([cases[i] for i in idx], timing, record_truth))
+        per_vehicle = max(1, record_bytes([cases[i] for i in idx], timing, record_truth))
         chunk = max(1, int(max_record_bytes // per_vehicle))
         for a in range(0, len(idx), chunk):
             part = idx[a : a + chunk]
+
             def take(j, case, part=part):
                 case.index = part[j]
                 if sink is not None:
@@ -186,36 +142,3 @@ def run_batch(
                 sink=take,
             )  # fmt: skip
     return BatchResult(out, time.perf_counter() - started, list(groups.values()))
-
-
-def run_cases(cases: list[UamCase], timing: Timing, *, mode="sampled", integrator="rk4",
-              control_dt=None, record_truth=True, n_threads=1, progress=None,
-              live=None, sink=None) -> list[CaseResult]:  # fmt: skip
-    """One lockstep batch of prepared vehicles (``run_batch`` builds and splits them).
-
-    Args:
-        cases: the vehicles (``UamCase``), all able to share ``timing``, mode and
-            integrator (``split_key``).
-        control_dt: the controller period [s] (default dt).
-        sink: optional callable(j, CaseResult): each case's arrays are cut out of the
-            recording and handed over one at a time (then the list returned is empty).
-    """
-    system = UamClosedLoop(
-        list(cases), timing, mode=mode, integrator=integrator, control_dt=control_dt,
-        record_truth=record_truth, n_threads=n_threads,
-    )  # fmt: skip
-    res = run_loop(system, timing, progress=progress, live=live)
-    n_groups = system.plant.max_groups
-    out = []
-    for j in range(system.K):
-        case = CaseResult(
-            arrays=system.case_arrays(j), status=res.status[j], reason=res.reason[j],
-            t_end=float(res.t_end[j]), steps=int(res.steps[j]), events=res.events[j],
-            wall_time_s=res.wall_time_s, index=j, batch_size=system.K, model_groups=n_groups,
-            setup=cases[j],
-        )  # fmt: skip
-        if sink is None:
-            out.append(case)
-        else:
-            sink(j, case)
-    return out

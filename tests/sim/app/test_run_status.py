@@ -2,12 +2,15 @@
 
 from __future__ import annotations
 
+import signal
+
 import numpy as np
 import pytest
 
-from sim.engine.batch import run_batch
-from sim.engine.status import STOP, RunStatus
-from sim.run import resolve_config
+from sim.app.batch import run_batch
+from sim.app.run import resolve_config
+from sim.core.interrupt import STOP
+from sim.core.status import RunStatus
 
 
 def _cfgs(duration=0.2):
@@ -28,7 +31,7 @@ def _clear_stop():
 def test_a_stop_request_interrupts_every_running_vehicle_between_steps():
     def live(t, q, extras):
         if t >= 0.1:
-            STOP.request()
+            STOP.request(signal.SIGINT)
 
     res = run_batch(_cfgs(), live=live)
     diverged, *stopped = res[1], res[0], res[2]

@@ -23,7 +23,7 @@ import math
 
 import numpy as np
 
-from sim.actuators import MotorLag
+from sim.core.actuators import MotorLag
 from uam_pin.types import reference_row
 
 __all__ = ["ReferenceRows", "ArmReferenceRows", "MixerRows", "DisturbanceRows"]

@@ -16,7 +16,7 @@ Dynamics (NED world, FRD body, eq. 2.50 / 4.3)::
     xc_dot    = controller.derivative(t, xc, y, r[, truth])
 
 R is integrated as a 3x3 matrix by RK4 (the ``SEG_ROTMAT`` chart of
-``sim.engine.lie``) and projected back onto SO(3) after each step (the polar factor,
+``sim.core.lie``) and projected back onto SO(3) after each step (the polar factor,
 by Newton's iteration ``X <- (X + X^-T) / 2``); the projection moves R by O(dt^5)
 per step. After each step ``xc = controller.post_step(t, xc)``. A vehicle whose p,
 R or xc is no longer finite after a step is ``diverged``.
@@ -46,12 +46,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.engine.integrators import rk4_finish, rk4_prepare, stage_h, z_finish, z_prepare
-from sim.engine.laws import vehicle_law
-from sim.engine.lie import SEG_RN, Layout, rigid_layout
-from sim.engine.loop import Timing, run_loop
-from sim.engine.providers import ReferenceRows
-from sim.engine.recorder import Field, Recorder
+from sim.core.integrators import rk4_finish, rk4_prepare, stage_h, z_finish, z_prepare
+from sim.core.laws import vehicle_law
+from sim.core.lie import SEG_RN, Layout, rigid_layout
+from sim.core.loop import Timing, run_loop
+from sim.core.providers import ReferenceRows
+from sim.core.recorder import Field, Recorder
 from uam_pin.errors import InputError
 from uam_pin.jit import njit
 from uam_pin.model import GRAVITY
@@ -73,7 +73,8 @@ from uam_pin.types import (
     TRUTH_SIZE,
 )
 
-__all__ = ["RigidCase", "RigidClosedLoop", "run_rigid_batch", "run_rigid", "project_so3_row"]
+__all__ = ["RigidCase", "RigidClosedLoop", "run_rigid_batch", "run_rigid", "project_so3_row",
+           "project_to_so3", "rigid_fields"]
 
 
 @dataclass
@@ -240,6 +241,14 @@ def project_so3_row(R):
             R[j] = x
         if change <= 4e-16:
             return
+
+
+def project_to_so3(R) -> np.ndarray:
+    """The rotation matrix nearest to R (3, 3): the polar factor of
+    :func:`project_so3_row` (the K = 1 view)."""
+    row = np.array(R, dtype=float).reshape(9)
+    project_so3_row(row)
+    return row.reshape(3, 3)
 
 
 @njit(cache=True)
