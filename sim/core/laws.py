@@ -104,6 +104,10 @@ class PythonLaw:
             if active[k]:
                 XC[k] = c.post_step(t, XC[k].copy())
 
+    def project_call(self, XC, active) -> tuple:
+        """(fn, args) with ``fn(t, *args)`` = ``project(t, XC, active)``, or None."""
+        return self.project, (XC, active)
+
     def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
         """OUT[k] = V of vehicle k (NaN where the controller has none)."""
         for k, c in enumerate(self.controllers):
@@ -161,6 +165,9 @@ class KernelLaw(PythonLaw):
     def project(self, t, XC, active) -> None:
         if self.law.project is not None:
             self.law.project(float(t), XC, self.P, active)
+
+    def project_call(self, XC, active):
+        return None if self.law.project is None else (self.law.project, (XC, self.P, active))
 
     def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
         if self.law.lyapunov is not None and self.lyapunov_method == "lyapunov":
@@ -260,6 +267,10 @@ class PythonArmLaw:
             if active[k] and c is not None and XA.shape[1]:
                 XA[k] = c.post_step(t, XA[k].copy())
 
+    def project_call(self, XA, active):
+        """(fn, args) with ``fn(t, *args)`` = ``project(t, XA, active)``, or None."""
+        return (self.project, (XA, active)) if XA.shape[1] else None
+
 
 class KernelArmLaw(PythonArmLaw):
     """Arm controllers with a compiled ``batch_law()`` (``controllers.arm_pid.ArmBatchLaw``):
@@ -289,6 +300,9 @@ class KernelArmLaw(PythonArmLaw):
     def project(self, t, XA, active) -> None:
         if self.law.project is not None:
             self.law.project(float(t), XA, self.P, active)
+
+    def project_call(self, XA, active):
+        return None if self.law.project is None else (self.law.project, (XA, self.P, active))
 
 
 def arm_law(controllers, n_arm: int):

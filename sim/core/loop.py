@@ -83,6 +83,7 @@ def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome
     ce, oe = timing.ctrl_every, timing.out_every
     continuous = system.continuous
     report_every = max(1, n // 100)
+    events = system.events if getattr(system, "has_events", True) else None
     started = time.perf_counter()
     k, t = 0, 0.0
     stop_reason = ""
@@ -98,7 +99,8 @@ def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome
     try:
         for k in range(n + 1):
             t = k * dt
-            system.events(k, t)
+            if events is not None:
+                events(k, t)
             if continuous or k % ce == 0:
                 system.control(t, k < n)
             if k % oe == 0:

@@ -341,6 +341,7 @@ class RigidClosedLoop:
     """The system of ``run_loop`` for K rigid vehicles (module docstring)."""
 
     continuous = True
+    has_events = False
 
     def __init__(self, cases: list[RigidCase], timing: Timing, *, truth: bool = True,
                  V_method: str = "lyapunov"):  # fmt: skip

@@ -358,6 +358,9 @@ class UamClosedLoop:
                              self.IN, self.TAU, self.active)  # fmt: skip
         self._tau1 = False  # TAU holds the stage-1 force at (Q, inputs of now)
         self._law_calls: dict[tuple, tuple] = {}
+        self._projections = [c for c in (self.law.project_call(self.XC, self.active),
+                                         self.arm.project_call(self.XA, self.active)) if c]
+        self.has_events = bool(self._schedule)
         self.dist.fill(0.0, self.WEXT, self.active)  # the constant wrenches, once
 
     # ---------------------------------------------------------------- pieces
@@ -414,7 +417,10 @@ class UamClosedLoop:
     def control(self, t: float, update: bool) -> None:
         """Measure, evaluate the laws and the mixer; sampled: step XC, XA by Euler."""
         active = self.active
-        self._observe(t, self.Q, self.V)
+        state_rows_from_pin(self.Q, self.V, self.Y, active)
+        self.refs.fill(t, self.REF, active)
+        if self.arefs.any:
+            self.arefs.fill(t, self.AREF, active)
         self._y_t = t
         TR = self.TR_last
         if self.needs_truth:
@@ -433,9 +439,8 @@ class UamClosedLoop:
         if update and not self.continuous:
             sampled_update(*self._update_args)
             self._tau1 = not self._tv  # TAU holds the stage-1 force (inputs of now)
-            self.law.project(t, self.XC, active)
-            if self.XA.shape[1]:
-                self.arm.project(t, self.XA, active)
+            for fn, args in self._projections:
+                fn(t, *args)
 
     def record(self, t: float) -> None:
         """One recorded sample of every active vehicle (with a(t) and the truth)."""
