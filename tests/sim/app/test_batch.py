@@ -133,3 +133,14 @@ def test_a_sink_takes_the_cases_instead_of_the_result(batch):
     out = run_batch(configs[:2], sink=lambda i, case: got.__setitem__(i, case))
     assert out.cases == [None, None] and sorted(got) == [0, 1]
     _same_case(got[1], res[1], 1)
+
+
+@pytest.mark.parametrize("controller", ["geometric", "akbsc"])
+def test_without_the_truth_the_run_is_the_same_minus_its_truth_arrays(controller):
+    cfg = _cfg("figure8-moving-arm", {"controller": controller, "duration": 0.1})
+    full = run_batch([cfg])[0].arrays
+    lean = run_batch([cfg], record_truth=False)[0].arrays
+    truth = {"truth_m", "truth_J", "truth_d_f", "truth_d_tau", "lyapunov"}
+    assert set(full) - set(lean) == truth and set(lean) <= set(full)
+    for key in lean:
+        assert lean[key].tobytes() == full[key].tobytes(), key
