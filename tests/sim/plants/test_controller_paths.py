@@ -82,16 +82,13 @@ class ToyKernel(KernelController):
     """A compiled law (module docstring of the test): one implementation, two views."""
 
     name = "toy-kernel"
-    _LAW = BatchLaw(_toy_evaluate, _toy_project)
+    BATCH_LAW = BatchLaw(_toy_evaluate, _toy_project)
 
     def __init__(self, m, kx=8.0, kv=5.0, ki=1.0, kR=2.0, kW=0.3):
-        self.p = np.array([m, kx, kv, ki, kR, kW], dtype=float)
+        self.gains = (m, kx, kv, ki, kR, kW)
 
-    def batch_law(self):
-        return self._LAW
-
-    def params(self):
-        return self.p
+    def _build_params(self):
+        return np.array(self.gains, dtype=float)
 
     def x0(self):
         return np.zeros(1)
