@@ -5,18 +5,51 @@ For rotor i at r_i (FLU) with thrust axis a_i, thrust f_i and spin s_i (+1 ccw,
 ``force = sum f_i a_i`` and ``torque = sum r_i x f_i a_i - s_i (k_tau/k_u) f_i a_i``:
 a rotor's reaction torque opposes its spin. In FRD this gives the rows of
 eq. 2.7 with the yaw signs taken from that physics (see docs/thesis-errata.md).
+
+The allocation and the motor lag are written once, as compiled per-vehicle functions
+on a parameter row (:meth:`Mixer.params`: ``MIX_P_*``; the rotor count, the thrust
+limits, the motor time constant, B and its pseudo-inverse), and :func:`mix_rows` runs
+them over a batch, so one batch holds K different rotor sets (of one rotor count).
+:class:`Mixer` and :class:`MotorLag` are the single-vehicle view.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
 from uam_pin.frames import T_FLIP
+from uam_pin.jit import njit
 from uam_pin.rotors import RotorSet
 
-__all__ = ["Mixer", "Allocation", "rotor_wrench_flu"]
+__all__ = [
+    "Mixer",
+    "Allocation",
+    "MotorLag",
+    "rotor_wrench_flu",
+    "allocate_row",
+    "wrench_of",
+    "lag_step",
+    "mix_rows",
+    "mixer_row_size",
+    "MIX_P_N",
+    "MIX_P_F_MIN",
+    "MIX_P_F_MAX",
+    "MIX_P_TIME_CONSTANT",
+    "MIX_P_B",
+]
+
+#: Columns of a mixer row: rotor count n, f_min, f_max [N], the motor time constant
+#: [s] (0: no lag), then B (4, n) row-major from ``MIX_P_B`` and its pseudo-inverse
+#: (n, 4) row-major after it (``MIX_P_B + 4 n``).
+MIX_P_N, MIX_P_F_MIN, MIX_P_F_MAX, MIX_P_TIME_CONSTANT, MIX_P_B = 0, 1, 2, 3, 4
+
+
+def mixer_row_size(n_rot: int) -> int:
+    """Columns of the mixer row of n_rot rotors."""
+    return MIX_P_B + 8 * n_rot
 
 
 def rotor_wrench_flu(rotors: RotorSet) -> np.ndarray:
@@ -32,6 +65,124 @@ def rotor_wrench_flu(rotors: RotorSet) -> np.ndarray:
     return W
 
 
+# ------------------------------------------------------------------ kernels
+@njit(cache=True)
+def wrench_of(prm, f):
+    """(u [N], tau_frd (3) [N m]) = B f, no clamping, as a 4-tuple."""
+    n = int(prm[MIX_P_N])
+    b = MIX_P_B
+    u, t1, t2, t3 = 0.0, 0.0, 0.0, 0.0
+    for i in range(n):
+        u += prm[b + i] * f[i]
+        t1 += prm[b + n + i] * f[i]
+        t2 += prm[b + 2 * n + i] * f[i]
+        t3 += prm[b + 3 * n + i] * f[i]
+    return u, t1, t2, t3
+
+
+@njit(cache=True)
+def allocate_row(u, t1, t2, t3, prm, f_cmd, f):
+    """Rotor thrusts for (u [N], tau_frd [N m]) (``Mixer.allocate``); returns saturated.
+
+    Writes ``f_cmd`` (n) = B^+ [u, tau], the unprioritized solution, and ``f`` (n), the
+    thrusts clamped to [f_min, f_max]: outside the limits the yaw torque is given up
+    first (scaled by the largest factor in [0, 1] that keeps every rotor inside), and
+    only then is each rotor clamped.
+    """
+    n = int(prm[MIX_P_N])
+    f_min, f_max = prm[MIX_P_F_MIN], prm[MIX_P_F_MAX]
+    p = MIX_P_B + 4 * n  # B^+ (n, 4)
+    inside, outside = True, False
+    for i in range(n):
+        r = p + 4 * i
+        x = prm[r] * u + prm[r + 1] * t1 + prm[r + 2] * t2 + prm[r + 3] * t3
+        f_cmd[i] = x
+        if not (f_min <= x and x <= f_max):  # False for NaN, as min/max of NaN
+            inside = False
+        if x < f_min or x > f_max:
+            outside = True
+    if inside:
+        for i in range(n):
+            f[i] = f_cmd[i]
+        return False
+    if outside:  # give up the yaw torque first: f = f_rest + scale f_yaw
+        scale = 1.0
+        for i in range(n):
+            d = prm[p + 4 * i + 3] * t3
+            base = f_cmd[i] - d
+            if d > 0:
+                s = (f_max - base) / d
+                if s < scale:
+                    scale = s
+            elif d < 0:
+                s = (base - f_min) / -d
+                if s < scale:
+                    scale = s
+        if not (scale > 0.0):
+            scale = 0.0
+        for i in range(n):
+            d = prm[p + 4 * i + 3] * t3
+            f[i] = (f_cmd[i] - d) + scale * d
+    else:
+        for i in range(n):
+            f[i] = f_cmd[i]
+    saturated = False
+    for i in range(n):  # clamp (NaN stays NaN, as np.minimum / np.maximum)
+        x = f[i]
+        if x < f_min:
+            x = f_min
+        if x > f_max:
+            x = f_max
+        f[i] = x
+        if x != f_cmd[i]:
+            saturated = True
+    return saturated
+
+
+@njit(cache=True)
+def lag_step(f, f_cmd, dt, time_constant_s):
+    """The first-order motor lag stepped exactly for a held command:
+    ``f += (1 - exp(-dt / T)) (f_cmd - f)`` in place."""
+    c = 1.0 - math.exp(-dt / time_constant_s)
+    for i in range(f.shape[0]):
+        f[i] = f[i] + c * (f_cmd[i] - f[i])
+
+
+@njit(cache=True)
+def mix_rows(dt, lag, CMD, P, F, F_SET, REAL, ROT, active):
+    """The mixer of every active vehicle: commanded CMD (K, 4) [u, tau_frd] -> realized
+    REAL (K, 4) and ROT (K, 2 n + 1) [f, f_cmd, saturated 1/0].
+
+    With ``lag``, a vehicle whose time constant T > 0 steps its motor thrusts F (K, n)
+    by dt towards the clamped allocation (F starts at the first allocation; F_SET (K,)
+    says which rows are started), and realizes B F.
+    """
+    for k in range(CMD.shape[0]):
+        if not active[k]:
+            continue
+        prm = P[k]
+        n = int(prm[MIX_P_N])
+        rot = ROT[k]
+        f, f_cmd = rot[0:n], rot[n : 2 * n]
+        c = CMD[k]
+        sat = allocate_row(c[0], c[1], c[2], c[3], prm, f_cmd, f)
+        tc = prm[MIX_P_TIME_CONSTANT]
+        if lag and tc > 0.0:
+            fl = F[k]
+            if not F_SET[k]:
+                for i in range(n):
+                    fl[i] = f[i]
+                F_SET[k] = True
+            lag_step(fl, f, dt, tc)
+            for i in range(n):
+                f[i] = fl[i]
+        u, t1, t2, t3 = wrench_of(prm, f)
+        r = REAL[k]
+        r[0], r[1], r[2], r[3] = u, t1, t2, t3
+        rot[2 * n] = 1.0 if sat else 0.0
+
+
+# ------------------------------------------------------------------ the objects
 @dataclass(frozen=True)
 class Allocation:
     """The result of one allocation: commanded and realized inputs, rotor thrusts."""
@@ -55,8 +206,23 @@ class Mixer:
         self.rotors = rotors
         W = rotor_wrench_flu(rotors)
         self.B = np.vstack([W[2:3], T_FLIP @ W[3:6]])  # thrust along +z FLU, torque in FRD
-        self._B_pinv = np.linalg.pinv(self.B)
         self.f_min, self.f_max = rotors.f_min, rotors.f_max
+        self._row = self.params()
+        self._row.flags.writeable = False
+
+    @property
+    def n_rot(self) -> int:
+        return self.B.shape[1]
+
+    def params(self, time_constant_s: float = 0.0) -> np.ndarray:
+        """A new parameter row (``MIX_P_*``) with the motor time constant [s] (0: none)."""
+        n = self.n_rot
+        row = np.zeros(mixer_row_size(n))
+        row[MIX_P_N], row[MIX_P_F_MIN], row[MIX_P_F_MAX] = n, self.f_min, self.f_max
+        row[MIX_P_TIME_CONSTANT] = float(time_constant_s)
+        row[MIX_P_B : MIX_P_B + 4 * n] = self.B.reshape(-1)
+        row[MIX_P_B + 4 * n :] = np.linalg.pinv(self.B).reshape(-1)
+        return row
 
     def allocate(self, u: float, tau_frd: np.ndarray) -> Allocation:
         """Rotor thrusts for (u [N], tau_frd [N m]), clamped, and what they realize.
@@ -65,39 +231,27 @@ class Mixer:
         given up first (as flight stacks do: yaw authority comes from small
         drag torques and costs a lot of thrust differential): it is scaled by the
         largest factor in [0, 1] that keeps every rotor in [f_min, f_max], and only
-        then is each rotor clamped. ``f_cmd`` is the unprioritized solution.
+        then is each rotor clamped. ``f_cmd`` is the unprioritized solution
+        (:func:`allocate_row`).
         """
-        f_cmd = self._B_pinv @ np.array([u, tau_frd[0], tau_frd[1], tau_frd[2]])
-        lo, hi = f_cmd.min(), f_cmd.max()
-        if self.f_min <= lo and hi <= self.f_max:  # inside the limits (False for NaN)
-            wrench = self.B @ f_cmd
-            return Allocation(f_cmd, f_cmd.copy(), float(wrench[0]), wrench[1:4], False)
-        f = f_cmd
-        if np.any(f_cmd < self.f_min) or np.any(f_cmd > self.f_max):
-            f_yaw = self._B_pinv[:, 3] * tau_frd[2]
-            f_rest = f_cmd - f_yaw
-            scale = 1.0
-            for base, d in zip(f_rest.tolist(), f_yaw.tolist(), strict=True):
-                if d > 0:
-                    scale = min(scale, (self.f_max - base) / d)
-                elif d < 0:
-                    scale = min(scale, (base - self.f_min) / -d)
-            f = f_rest + max(0.0, scale) * f_yaw
-        f = np.minimum(np.maximum(f, self.f_min), self.f_max)  # np.clip, 3x cheaper
-        saturated = bool(np.any(f != f_cmd))
-        wrench = self.B @ f
-        return Allocation(f_cmd, f, float(wrench[0]), wrench[1:4], saturated)
+        f_cmd, f = np.empty(self.n_rot), np.empty(self.n_rot)
+        tau = np.asarray(tau_frd, dtype=float)
+        sat = allocate_row(float(u), float(tau[0]), float(tau[1]), float(tau[2]), self._row,
+                           f_cmd, f)  # fmt: skip
+        w = wrench_of(self._row, f)
+        return Allocation(f_cmd, f, float(w[0]), np.array(w[1:4]), bool(sat))
 
     def wrench(self, f: np.ndarray) -> tuple[float, np.ndarray]:
         """(u, tau_frd) realized by rotor thrusts f (no clamping)."""
-        w = self.B @ f
-        return float(w[0]), w[1:4]
+        w = wrench_of(self._row, np.asarray(f, dtype=float))
+        return float(w[0]), np.array(w[1:4])
 
 
 class MotorLag:
     """First-order lag of each rotor's thrust, ``f_dot = (f_cmd - f) / time_constant``.
 
-    Stepped exactly for a held command: ``f += (1 - exp(-dt / T)) (f_cmd - f)``.
+    Stepped exactly for a held command: ``f += (1 - exp(-dt / T)) (f_cmd - f)``
+    (:func:`lag_step`).
     """
 
     def __init__(self, n: int, time_constant_s: float, f0: np.ndarray | None = None):
@@ -106,5 +260,5 @@ class MotorLag:
 
     def step(self, f_cmd: np.ndarray, dt: float) -> np.ndarray:
         """Advance by dt [s] towards f_cmd; returns the new thrusts [N]."""
-        self.f += (1.0 - np.exp(-dt / self.time_constant_s)) * (f_cmd - self.f)
+        lag_step(self.f, np.asarray(f_cmd, dtype=float), float(dt), self.time_constant_s)
         return self.f

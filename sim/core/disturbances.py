@@ -21,6 +21,13 @@ Sources:
   Printed literally, m(t) = 1 +- 0.5 kg is less than the 1.6 kg vehicle alone,
   so it is applied as the factor ``1 + 0.5 sin(2 pi t / 6)`` on the nominal
   VEHICLE mass (not on the arm), see docs/errata/scenarios.md.
+
+The wrench is written once, as the compiled per-vehicle function
+:func:`disturbance_at` on a parameter row (:meth:`Disturbance.params`: ``DIST_P_*``,
+the constants, the kind of d_f and the mass that turns it into a force), and
+:func:`disturbance_rows` runs it over a batch, so one batch holds K different
+disturbances; :meth:`Disturbance.wrench` is the single-vehicle view. A d_f given as
+any other Python callable runs in Python (``Disturbance.params`` is None).
 """
 
 from __future__ import annotations
@@ -33,6 +40,7 @@ import numpy as np
 
 from uam_pin.checks import vector
 from uam_pin.errors import ConfigError
+from uam_pin.jit import njit
 
 __all__ = [
     "Disturbance",
@@ -42,6 +50,16 @@ __all__ = [
     "CH5_CONSTANT",
     "DISTURBANCE_KINDS",
     "disturbance_for",
+    "triangle_eq_4_29",
+    "disturbance_at",
+    "disturbance_rows",
+    "DIST_P_F",
+    "DIST_P_TAU",
+    "DIST_P_D_F_KIND",
+    "DIST_P_MASS",
+    "DIST_P_SIZE",
+    "D_F_NONE",
+    "D_F_EQ_4_29",
 ]
 
 #: Constant external force [N] and torque [N m] per axis of Sec. 4.4.
@@ -52,15 +70,51 @@ CH5_CONSTANT = 0.3
 DISTURBANCE_KINDS = ("none", "ch4", "ch5", "eq4.29", "eq4.29+4.30", "eq4.30")
 
 
+#: Columns of a disturbance row: f_ext_ned (3) [N], tau_ext_frd (3) [N m], the kind of
+#: the time-varying d_f (``D_F_NONE`` or ``D_F_EQ_4_29``), the mass m [kg] of ``m d_f``.
+DIST_P_F, DIST_P_TAU, DIST_P_D_F_KIND, DIST_P_MASS, DIST_P_SIZE = 0, 3, 6, 7, 8
+D_F_NONE, D_F_EQ_4_29 = 0.0, 1.0
+_D_F_OFFSET = (0.0, -3.0, -2.0)  # eq. 4.29 [m/s^2]
+
+
+@njit(cache=True)
+def triangle_eq_4_29(t):
+    """The triangle wave of eq. 4.29, ``2 |t - 2 floor(0.5 t + 0.5)|``: period 2 s, [0, 2]."""
+    return 2.0 * abs(t - 2.0 * math.floor(0.5 * t + 0.5))
+
+
 def triangular_d_f(t: float) -> np.ndarray:
     """eq. 4.29: ``2 |t - 2 floor(0.5 t + 0.5)| [1, 1, 1] + [0, -3, -2]`` [m/s^2], NED, (3,)."""
-    tri = 2.0 * abs(t - 2.0 * math.floor(0.5 * t + 0.5))
-    return tri * np.ones(3) + np.array([0.0, -3.0, -2.0])
+    tri = triangle_eq_4_29(float(t))
+    return tri * np.ones(3) + np.array(_D_F_OFFSET)
 
 
-def mass_factor_eq_4_30(t: float) -> float:
+@njit(cache=True)
+def mass_factor_eq_4_30(t):
     """eq. 4.30 as a factor on the vehicle mass: ``1 + 0.5 sin(2 pi t / 6)``, in [0.5, 1.5]."""
     return 1.0 + 0.5 * math.sin(2.0 * math.pi * t / 6.0)
+
+
+@njit(cache=True)
+def disturbance_at(t, prm, out):
+    """The external wrench of one vehicle at t [s]: out (6) = [f_ext_ned + m d_f(t) [N],
+    tau_ext_frd [N m]] from its row ``prm`` (``DIST_P_*``)."""
+    for j in range(3):
+        out[j] = prm[DIST_P_F + j]
+        out[3 + j] = prm[DIST_P_TAU + j]
+    if prm[DIST_P_D_F_KIND] == D_F_EQ_4_29:
+        tri = triangle_eq_4_29(t)
+        m = prm[DIST_P_MASS]
+        for j in range(3):
+            out[j] = out[j] + m * (tri * 1.0 + _D_F_OFFSET[j])
+
+
+@njit(cache=True)
+def disturbance_rows(t, P, WEXT, active):
+    """:func:`disturbance_at` for every active vehicle: P (K, DIST_P_SIZE) -> WEXT (K, 6)."""
+    for k in range(P.shape[0]):
+        if active[k]:
+            disturbance_at(t, P[k], WEXT[k])
 
 
 @dataclass
@@ -125,6 +179,29 @@ class Disturbance:
             dv = float(self.vehicle_mass) * (self.vehicle_mass_factor(t) - 1.0)
         return float(m) + dv
 
+    def params(self, total_mass: float | None = None) -> np.ndarray | None:
+        """The parameter row (``DIST_P_*``) with the mass [kg] that turns d_f into a force
+        (default the nominal ``total_mass``), or None when d_f is a Python callable other
+        than :func:`triangular_d_f`."""
+        if self.d_f_accel is None:
+            kind = D_F_NONE
+        elif self.d_f_accel is triangular_d_f:
+            kind = D_F_EQ_4_29
+        else:
+            return None
+        row = np.zeros(DIST_P_SIZE)
+        row[DIST_P_F : DIST_P_F + 3] = self.f_ext_ned
+        row[DIST_P_TAU : DIST_P_TAU + 3] = self.tau_ext_frd
+        row[DIST_P_D_F_KIND] = kind
+        m = self.total_mass if total_mass is None else total_mass
+        row[DIST_P_MASS] = math.nan if m is None else float(m)
+        return row
+
+    @property
+    def time_varying(self) -> bool:
+        """Whether the wrench changes with t (a d_f(t))."""
+        return self.d_f_accel is not None
+
     def wrench(self, t: float, total_mass: float | None = None) -> tuple[np.ndarray, np.ndarray]:
         """External force in NED [N] and torque in FRD [N m] at t.
 
@@ -139,10 +216,16 @@ class Disturbance:
         Returns:
             (f_ext_ned (3,), tau_ext_frd (3,)).
         """
-        f = self.f_ext_ned.copy()
+        m = None
         if self.d_f_accel is not None:
             m = self.current_total_mass(t) if total_mass is None else float(total_mass)
-            f += m * np.asarray(self.d_f_accel(t), float)
+        row = self.params(m)
+        if row is not None:  # the kernel (:func:`disturbance_at`)
+            out = np.empty(6)
+            disturbance_at(float(t), row, out)
+            return out[0:3], out[3:6]
+        f = self.f_ext_ned.copy()
+        f += m * np.asarray(self.d_f_accel(t), float)
         return f, self.tau_ext_frd.copy()
 
 

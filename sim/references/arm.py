@@ -13,6 +13,14 @@ which profile a scenario flies, with the arm's mass distribution and the vehicle
 rotor authority taken into account, is chosen in ``sim.scenarios.arm_profiles``.
 :func:`check_within_limits` rejects a profile that leaves the limits, naming the
 joint and the time.
+
+The profiles (fixed, sinusoid, quintic move, schedule) are written once, as the
+compiled per-vehicle function :func:`arm_reference_at` on a parameter row
+(``params()``: ``P_ARM_KIND``, ``P_ARM_N`` and the kind's columns), and
+:func:`arm_reference_rows` runs it over a batch into the engine's arm reference rows
+``[alpha_d, alpha_d_dot, alpha_d_ddot]`` (3 n_arm), so one batch holds K different
+arm profiles. The classes are the single-vehicle view (``aref(t)``). An arm reference
+written as a plain Python callable runs vehicle by vehicle.
 """
 
 from __future__ import annotations
@@ -26,9 +34,11 @@ import numpy as np
 from sim.references.vehicle import TABLE_4_4_TIMES
 from uam_pin.checks import vector
 from uam_pin.errors import ConfigError
+from uam_pin.jit import njit
 
 __all__ = [
     "ArmReference",
+    "KernelArmReference",
     "FixedArm",
     "SinusoidArm",
     "QuinticMove",
@@ -40,6 +50,16 @@ __all__ = [
     "check_within_limits",
     "generic_moving_arm",
     "is_thesis_arm",
+    "arm_reference_at",
+    "arm_reference_rows",
+    "quintic",
+    "schedule_interval",
+    "ARM_KIND_FIXED",
+    "ARM_KIND_SINUSOID",
+    "ARM_KIND_QUINTIC",
+    "ARM_KIND_SCHEDULE",
+    "P_ARM_KIND",
+    "P_ARM_N",
 ]
 
 #: Home (retracted) configuration of Sec. 4.4 [rad].
@@ -53,29 +73,183 @@ ArmRefTuple = tuple[np.ndarray, np.ndarray, np.ndarray]
 #: ``_vec(name, value, n=None)``: joint values as a finite (n,) array (a number: n equal).
 _vec = partial(vector, error=ConfigError, scalar=True)
 
+# ------------------------------------------------------------------ parameter rows
+#: The kinds of arm reference row (column ``P_ARM_KIND``); ``P_ARM_N``: the joints n.
+ARM_KIND_FIXED, ARM_KIND_SINUSOID, ARM_KIND_QUINTIC, ARM_KIND_SCHEDULE = 0.0, 1.0, 2.0, 3.0
+P_ARM_KIND, P_ARM_N = 0, 1
+#: The kind's own columns start here: fixed: alpha (n); sinusoid: center, amplitude,
+#: omega, phase, rate (n each); quintic: one move block; schedule: alpha0 (n), the
+#: number of moves, then one move block each. A move block: t_start [s], duration [s],
+#: duration^2, alpha_from (n), alpha_to (n).
+_P_BODY = 2
+_MOVE_FROM = 3  # alpha_from in a move block (after t_start, duration, duration^2)
 
+
+def _move_block_size(n: int) -> int:
+    return _MOVE_FROM + 2 * n
+
+
+# ------------------------------------------------------------------ kernels
+@njit(cache=True)
+def quintic(tau):
+    """Minimum-jerk s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and ds/dtau, d2s/dtau2."""
+    t2 = tau * tau
+    s = t2 * tau * (10.0 - 15.0 * tau + 6.0 * t2)
+    ds = 30.0 * t2 * ((1.0 - tau) * (1.0 - tau))
+    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
+    return s, ds, dds
+
+
+@njit(cache=True)
+def _move(t, prm, o, n, out):
+    """The quintic move of the block at ``prm[o]`` (``QuinticMove``) into out (3 n)."""
+    d = prm[o + 1]
+    tau = (t - prm[o]) / d
+    if 0.0 > tau:
+        tau = 0.0
+    if 1.0 < tau:
+        tau = 1.0
+    s, ds, dds = quintic(tau)
+    a, b = o + _MOVE_FROM, o + _MOVE_FROM + n
+    for i in range(n):
+        delta = prm[b + i] - prm[a + i]
+        out[i] = prm[a + i] + s * delta
+        out[n + i] = delta * ds / d
+        out[2 * n + i] = delta * dds / prm[o + 2]
+
+
+@njit(cache=True)
+def _hold(prm, o, n, out):
+    for i in range(n):
+        out[i] = prm[o + i]
+        out[n + i] = 0.0
+        out[2 * n + i] = 0.0
+
+
+@njit(cache=True)
+def schedule_interval(t, prm):
+    """The interval of a schedule row at t: 0 before the first move, 2 i + 1 during
+    move i, 2 i + 2 after it (until the next one)."""
+    n = int(prm[P_ARM_N])
+    o = _P_BODY + n
+    size = _MOVE_FROM + 2 * n
+    k = 0
+    for i in range(int(prm[o])):
+        b = o + 1 + i * size
+        if t >= prm[b]:
+            k = 2 * i + 1
+        if t >= prm[b] + prm[b + 1]:
+            k = 2 * i + 2
+    return k
+
+
+@njit(cache=True)
+def arm_reference_at(t, prm, out):
+    """The arm reference of one vehicle at t [s] from its parameter row ``prm``.
+
+    Writes ``out`` (3 n): alpha_d (n) [rad], alpha_d_dot (n) [rad/s], alpha_d_ddot (n)
+    [rad/s^2], n = ``prm[P_ARM_N]``.
+    """
+    n = int(prm[P_ARM_N])
+    kind = prm[P_ARM_KIND]
+    o = _P_BODY
+    if kind == ARM_KIND_FIXED:
+        _hold(prm, o, n, out)
+    elif kind == ARM_KIND_SINUSOID:
+        for i in range(n):
+            c, amp, w = prm[o + i], prm[o + n + i], prm[o + 2 * n + i]
+            phase, rate = prm[o + 3 * n + i], prm[o + 4 * n + i]
+            x = w * t + phase
+            s, co = math.sin(x), math.cos(x)
+            out[i] = c + amp * s + rate * t
+            out[n + i] = amp * w * co + rate
+            out[2 * n + i] = -amp * (w * w) * s
+    elif kind == ARM_KIND_QUINTIC:
+        _move(t, prm, o, n, out)
+    else:  # schedule: alpha0, then the moves; after a move its end pose is held
+        k = schedule_interval(t, prm)
+        if k == 0:
+            _hold(prm, o, n, out)
+        else:
+            _move(t, prm, o + n + 1 + ((k - 1) // 2) * (_MOVE_FROM + 2 * n), n, out)
+
+
+@njit(cache=True)
+def arm_reference_rows(t, P, AREF, active):
+    """:func:`arm_reference_at` for every active vehicle: P (K, n_p) -> AREF (K, 3 n)."""
+    for k in range(P.shape[0]):
+        if active[k]:
+            arm_reference_at(t, P[k], AREF[k])
+
+
+# ------------------------------------------------------------------ the objects
 class ArmReference:
-    """Base class: ``aref(t)`` returns (alpha_d, alpha_d_dot, alpha_d_ddot), each (n_arm,)."""
+    """Base class: ``aref(t)`` returns (alpha_d, alpha_d_dot, alpha_d_ddot), each (n_arm,).
+
+    A subclass written in Python runs vehicle by vehicle (``batch_kernel()`` is None);
+    :class:`KernelArmReference` is the base of the compiled ones.
+    """
 
     n_arm: int = 0
 
     def __call__(self, t: float) -> ArmRefTuple:
         raise NotImplementedError
 
+    def batch_kernel(self):
+        """The batch kernel ``fn(t, P, AREF, active)`` of this reference, or None."""
+        return None
 
-class FixedArm(ArmReference):
+
+class KernelArmReference(ArmReference):
+    """An arm reference whose one implementation is :func:`arm_reference_at` on
+    ``params()`` (the row is built once, at the first use, and read-only)."""
+
+    _row_cache: np.ndarray | None = None
+
+    def _build_params(self) -> np.ndarray:
+        raise NotImplementedError
+
+    def params(self) -> np.ndarray:
+        """The parameter row: kind, n, the kind's columns (module constants ``P_ARM_*``)."""
+        if self._row_cache is None:
+            row = np.asarray(self._build_params(), dtype=float)
+            row.flags.writeable = False
+            self._row_cache = row
+        return self._row_cache
+
+    def uses_kernel(self) -> bool:
+        """False for a subclass that redefines ``__call__`` in Python."""
+        return type(self).__call__ is KernelArmReference.__call__
+
+    def batch_kernel(self):
+        return arm_reference_rows if self.uses_kernel() else None
+
+    def __call__(self, t: float) -> ArmRefTuple:
+        n = self.n_arm
+        out = np.empty(3 * n)
+        arm_reference_at(float(t), self.params(), out)
+        return out[0:n], out[n : 2 * n], out[2 * n : 3 * n]
+
+    def _head(self, kind: float, size: int) -> np.ndarray:
+        row = np.zeros(_P_BODY + size)
+        row[P_ARM_KIND], row[P_ARM_N] = kind, self.n_arm
+        return row
+
+
+class FixedArm(KernelArmReference):
     """Constant joint reference ``alpha`` [rad]."""
 
     def __init__(self, alpha) -> None:
         self.alpha = _vec("alpha", alpha)
         self.n_arm = self.alpha.shape[0]
 
-    def __call__(self, t: float) -> ArmRefTuple:
-        z = np.zeros(self.n_arm)
-        return self.alpha.copy(), z, z.copy()
+    def _build_params(self) -> np.ndarray:
+        row = self._head(ARM_KIND_FIXED, self.n_arm)
+        row[_P_BODY:] = self.alpha
+        return row
 
 
-class SinusoidArm(ArmReference):
+class SinusoidArm(KernelArmReference):
     """Per joint ``alpha_i = c_i + A_i sin(w_i t + phi_i) + r_i t`` [rad].
 
     Args:
@@ -92,28 +266,19 @@ class SinusoidArm(ArmReference):
         self.rate = np.zeros(n) if rate is None else _vec("rate", rate, n)
         self.n_arm = n
 
-    def __call__(self, t: float) -> ArmRefTuple:
-        arg = self.omega * t + self.phase
-        s, c = np.sin(arg), np.cos(arg)
-        alpha = self.center + self.amplitude * s + self.rate * t
-        alpha_dot = self.amplitude * self.omega * c + self.rate
-        alpha_ddot = -self.amplitude * self.omega**2 * s
-        return alpha, alpha_dot, alpha_ddot
+    def _build_params(self) -> np.ndarray:
+        n = self.n_arm
+        row = self._head(ARM_KIND_SINUSOID, 5 * n)
+        for i, x in enumerate((self.center, self.amplitude, self.omega, self.phase, self.rate)):
+            row[_P_BODY + i * n : _P_BODY + (i + 1) * n] = x
+        return row
 
 
-def _quintic(tau: float) -> tuple[float, float, float]:
-    """Minimum-jerk s(tau) = 10 tau^3 - 15 tau^4 + 6 tau^5 and ds/dtau, d2s/dtau2."""
-    s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau**2)
-    ds = 30.0 * tau**2 * (1.0 - tau) ** 2
-    dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau)
-    return s, ds, dds
-
-
-class QuinticMove(ArmReference):
+class QuinticMove(KernelArmReference):
     """Rest-to-rest move from ``alpha_from`` to ``alpha_to`` over [t_start, t_start + duration].
 
     Holds ``alpha_from`` before and ``alpha_to`` after; position, velocity and
-    acceleration are continuous everywhere (quintic smoothstep).
+    acceleration are continuous everywhere (quintic smoothstep, :func:`quintic`).
     """
 
     def __init__(self, alpha_from, alpha_to, t_start: float, duration: float) -> None:
@@ -125,18 +290,22 @@ class QuinticMove(ArmReference):
             raise ConfigError(f"duration: expected a positive number of seconds, got {duration!r}")
         self.n_arm = self.alpha_from.shape[0]
 
-    def __call__(self, t: float) -> ArmRefTuple:
-        tau = min(max((t - self.t_start) / self.duration, 0.0), 1.0)
-        s, ds, dds = _quintic(tau)
-        delta = self.alpha_to - self.alpha_from
-        return (
-            self.alpha_from + s * delta,
-            delta * ds / self.duration,
-            delta * dds / self.duration**2,
-        )
+    def move_block(self) -> np.ndarray:
+        """The move block of the parameter rows (module constants)."""
+        n = self.n_arm
+        block = np.empty(_move_block_size(n))
+        block[0:3] = self.t_start, self.duration, self.duration**2
+        block[_MOVE_FROM : _MOVE_FROM + n] = self.alpha_from
+        block[_MOVE_FROM + n :] = self.alpha_to
+        return block
+
+    def _build_params(self) -> np.ndarray:
+        row = self._head(ARM_KIND_QUINTIC, _move_block_size(self.n_arm))
+        row[_P_BODY:] = self.move_block()
+        return row
 
 
-class ArmSchedule(ArmReference):
+class ArmSchedule(KernelArmReference):
     """Piecewise arm plan: start at ``alpha0``, then rest-to-rest quintic moves.
 
     Args:
@@ -170,24 +339,20 @@ class ArmSchedule(ArmReference):
                 f"labels: expected {2 * len(self._moves) + 1} entries, got {len(labels)}"
             )
 
-    def _interval(self, t: float) -> int:
-        k = 0
-        for i, m in enumerate(self._moves):
-            if t >= m.t_start:
-                k = 2 * i + 1
-            if t >= m.t_start + m.duration:
-                k = 2 * i + 2
-        return k
-
-    def __call__(self, t: float) -> ArmRefTuple:
-        k = self._interval(t)
-        if k == 0:
-            return FixedArm(self.alpha0)(t)
-        return self._moves[(k - 1) // 2](t)
+    def _build_params(self) -> np.ndarray:
+        n = self.n_arm
+        row = self._head(ARM_KIND_SCHEDULE, n + 1 + len(self._moves) * _move_block_size(n))
+        row[_P_BODY : _P_BODY + n] = self.alpha0
+        row[_P_BODY + n] = len(self._moves)
+        o = _P_BODY + n + 1
+        for m in self._moves:
+            row[o : o + _move_block_size(n)] = m.move_block()
+            o += _move_block_size(n)
+        return row
 
     def phase(self, t: float) -> str:
         """Name of the interval active at t (requires ``labels``)."""
-        k = self._interval(t)
+        k = int(schedule_interval(float(t), self.params()))
         return self.labels[k] if self.labels is not None else str(k)
 
     def breakpoints(self) -> tuple[float, ...]:
