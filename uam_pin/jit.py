@@ -24,7 +24,7 @@ import os
 import shutil
 from pathlib import Path
 
-__all__ = ["njit", "JIT_ENABLED", "kernel_cache_dir", "kernel_source_hash"]
+__all__ = ["njit", "JIT_ENABLED", "kernel_cache_dir", "kernel_source_hash", "bound"]
 
 JIT_ENABLED = os.environ.get("UAM_NO_JIT", "") not in ("1", "true", "yes")
 
@@ -94,3 +94,46 @@ def njit(*args, **kwargs):
     if len(args) == 1 and callable(args[0]) and not kwargs:
         return args[0]
     return lambda fn: fn
+
+
+def _type_key(x):
+    """A cheap key of numba's type of x: arrays by dtype, ndim, layout and flags (the
+    parts of ``numba.typeof`` that decide it), scalars by their Python type."""
+    if hasattr(x, "__array_interface__") and hasattr(x, "flags"):
+        f = x.flags
+        layout = "C" if f.c_contiguous else ("F" if f.f_contiguous else "A")
+        return (x.dtype.str, x.ndim, layout, f.writeable, f.aligned)
+    if isinstance(x, (bool, float)) or (isinstance(x, int) and abs(x) < 2**62):
+        return type(x)
+    return None
+
+
+_ENTRY_POINTS: dict[tuple, object] = {}
+
+
+def bound(fn, *args):
+    """``fn`` for these argument types, resolved once: a callable with fn's signature.
+
+    A numba dispatcher looks at the type of every argument at every call (~50 ns an
+    array, ~0.2 us a call); a hot call whose arguments are the same arrays every time
+    (the engine binds them once) can skip that: this returns the compiled entry point
+    of ``fn`` for the types of ``args`` (compiled now, or loaded from the cache, and
+    kept for the process). It is the same machine code the dispatcher would run, so
+    the results are the same bits; it must only be called with arguments of those
+    types (the same arrays, and numbers of the same kind). Without numba
+    (``UAM_NO_JIT=1``), or for a plain Python function, it is ``fn`` itself.
+
+    Args:
+        fn: a function decorated with :func:`njit`, or any callable.
+        args: example arguments, of the types of every later call.
+    """
+    if not JIT_ENABLED or not hasattr(fn, "typeof_pyval") or not hasattr(fn, "compile"):
+        return fn
+    keys = tuple(_type_key(a) for a in args)
+    if None in keys:  # something else: numba's own typing, no memo
+        return fn.compile(tuple(fn.typeof_pyval(a) for a in args))
+    memo = (fn, keys)
+    entry = _ENTRY_POINTS.get(memo)
+    if entry is None:
+        entry = _ENTRY_POINTS[memo] = fn.compile(tuple(fn.typeof_pyval(a) for a in args))
+    return entry

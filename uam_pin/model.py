@@ -385,9 +385,19 @@ _ACTIVE_ONE = np.ones(1, dtype=np.bool_)
 MASS_ROW_SIZE = 7
 
 
+@njit(cache=True)
+def mass_row_into(M, out):
+    """The mass row (MASS_ROW_SIZE,) of a CRBA result M into ``out`` (the upper triangle is
+    read): the total mass and the base's rotational block."""
+    out[0], out[1], out[2], out[3] = M[0, 0], M[3, 3], M[3, 4], M[3, 5]
+    out[4], out[5], out[6] = M[4, 4], M[4, 5], M[5, 5]
+
+
 def mass_rows(M: np.ndarray) -> np.ndarray:
     """The mass row (MASS_ROW_SIZE,) of a CRBA result (its upper triangle is read)."""
-    return np.array([M[0, 0], M[3, 3], M[3, 4], M[3, 5], M[4, 4], M[4, 5], M[5, 5]])
+    out = np.empty(MASS_ROW_SIZE)
+    mass_row_into(np.asarray(M, dtype=float), out)
+    return out
 
 
 @njit(cache=True)

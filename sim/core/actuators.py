@@ -207,8 +207,13 @@ class Mixer:
         W = rotor_wrench_flu(rotors)
         self.B = np.vstack([W[2:3], T_FLIP @ W[3:6]])  # thrust along +z FLU, torque in FRD
         self.f_min, self.f_max = rotors.f_min, rotors.f_max
-        self._row = self.params()
-        self._row.flags.writeable = False
+        n = self.n_rot
+        row = np.zeros(mixer_row_size(n))
+        row[MIX_P_N], row[MIX_P_F_MIN], row[MIX_P_F_MAX] = n, self.f_min, self.f_max
+        row[MIX_P_B : MIX_P_B + 4 * n] = self.B.reshape(-1)
+        row[MIX_P_B + 4 * n :] = np.linalg.pinv(self.B).reshape(-1)
+        row.flags.writeable = False
+        self._row = row  # without motor lag
 
     @property
     def n_rot(self) -> int:
@@ -216,12 +221,8 @@ class Mixer:
 
     def params(self, time_constant_s: float = 0.0) -> np.ndarray:
         """A new parameter row (``MIX_P_*``) with the motor time constant [s] (0: none)."""
-        n = self.n_rot
-        row = np.zeros(mixer_row_size(n))
-        row[MIX_P_N], row[MIX_P_F_MIN], row[MIX_P_F_MAX] = n, self.f_min, self.f_max
+        row = self._row.copy()
         row[MIX_P_TIME_CONSTANT] = float(time_constant_s)
-        row[MIX_P_B : MIX_P_B + 4 * n] = self.B.reshape(-1)
-        row[MIX_P_B + 4 * n :] = np.linalg.pinv(self.B).reshape(-1)
         return row
 
     def allocate(self, u: float, tau_frd: np.ndarray) -> Allocation:

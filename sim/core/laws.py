@@ -108,6 +108,10 @@ class PythonLaw:
         """(fn, args) with ``fn(t, *args)`` = ``project(t, XC, active)``, or None."""
         return self.project, (XC, active)
 
+    def lyapunov_call(self, XC, Y, REF, TR, OUT, active) -> tuple:
+        """(fn, args) with ``fn(t, *args)`` = ``lyapunov(t, XC, Y, REF, TR, OUT, active)``."""
+        return self.lyapunov, (XC, Y, REF, TR, OUT, active)
+
     def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
         """OUT[k] = V of vehicle k (NaN where the controller has none)."""
         for k, c in enumerate(self.controllers):
@@ -168,6 +172,12 @@ class KernelLaw(PythonLaw):
 
     def project_call(self, XC, active):
         return None if self.law.project is None else (self.law.project, (XC, self.P, active))
+
+    def lyapunov_call(self, XC, Y, REF, TR, OUT, active) -> tuple:
+        kernel = self.law.lyapunov is not None and self.lyapunov_method == "lyapunov"
+        if kernel and not self.varying:
+            return self.law.lyapunov, (XC, Y, REF, TR, self.P, OUT, active)
+        return super().lyapunov_call(XC, Y, REF, TR, OUT, active)
 
     def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
         if self.law.lyapunov is not None and self.lyapunov_method == "lyapunov":

@@ -47,7 +47,7 @@ from sim.core.integrators import (
 from sim.core.lie import layout_of_model
 from uam_pin.errors import InputError
 from uam_pin.jit import njit
-from uam_pin.model import base_wrench_row, coupling_rows, mass_rows
+from uam_pin.model import base_wrench_row, coupling_rows, mass_row_into, mass_rows
 
 __all__ = ["MultibodyPlant", "IN_CMD", "IN_WEXT", "IN_ARM", "input_size", "tau_row"]
 
@@ -88,6 +88,15 @@ def stage_kernel(s, dt, layout, nxi, Q, V, A, W, QS, VS, IN, TAU, active):
             else:
                 rk4_prepare_row(s, dt, layout, nxi, Q[k], V[k], A[k], W[k], QS[k], VS[k])
                 tau_row(QS[k], IN[k], TAU[k])
+
+
+@njit(cache=True)
+def truth_one(M, RNEA, Q, V, A, MASS, WEXT, TR, active):
+    """The truth row of a batch of one from Pinocchio's own buffers after ``pin.rnea`` and
+    ``pin.crba``: M (nv, nv) = data.M, RNEA (1, nv) = data.tau."""
+    if active[0]:
+        mass_row_into(M, MASS[0])
+        coupling_rows(Q, V, A, RNEA, MASS, WEXT, TR, active)
 
 
 @njit(cache=True)
@@ -309,6 +318,8 @@ class MultibodyPlant:
         self._ee_data: dict[str, tuple] = {}
         # K = 1: one Data for every model the vehicle takes, whose ddq is the plant's A
         self._data1 = self.group_of[0].data0 if self.K == 1 else None
+        if self._data1 is not None:  # views of its M and tau (what crba and rnea write)
+            self._M1, self._TAU1 = self._data1.M, self._data1.tau.reshape(1, self.nv)
         self._bound: list[tuple[list, tuple]] = []
 
     def bind_aba(self, Q, V, TAU, A) -> list:
@@ -408,6 +419,12 @@ class MultibodyPlant:
     def truth(self, Q, V, A, WEXT, TR, MASS, RNEA, active) -> None:
         """Truth rows (m, J_eta_eta, d_f, d_tau of eq. 2.50) at (Q, V, A) with the
         external wrench WEXT (K, 6); MASS (K, 7) and RNEA (K, nv) are work arrays."""
+        if self._data1 is not None:  # K = 1: read Pinocchio's own buffers
+            model, data = self.group_of[0].model0, self._data1
+            pin.rnea(model, data, Q[0], V[0], A[0])
+            pin.crba(model, data, Q[0])
+            truth_one(self._M1, self._TAU1, Q, V, A, MASS, WEXT, TR, active)
+            return
         for g in self.active_groups:
             m = g.members
             data = g.data0 if self._data1 is None else self._data1

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from sim.core.actuators import mix_rows
 from sim.core.integrators import rk4_prepare, stage_h, z_euler, z_finish, z_prepare
 from sim.core.laws import arm_law, vehicle_law
 from sim.core.loop import Timing, run_loop
@@ -55,7 +56,7 @@ from sim.plants.multibody import (
     tau_row,
 )
 from uam_pin.frames import state_rows_from_pin
-from uam_pin.jit import njit
+from uam_pin.jit import bound, njit
 from uam_pin.model import MASS_ROW_SIZE
 from uam_pin.rotations import GIMBAL_MARGIN_RAD
 from uam_pin.types import (
@@ -226,6 +227,38 @@ def sampled_update(h, XC, XCD, XA, XAD, Q, IN, TAU, active):
             tau_row(Q[k], IN[k], TAU[k])
 
 
+@njit(cache=True)
+def finish_observe(euler, dt, layout, nxi, Q, V, A, W, VS, XC, BOUNDS, CODE, Y, active):
+    """``multibody.finish_kernel`` (check, then finish the step), then the state rows Y of
+    the new (Q, V), which the next control step reads. Returns the number diverged."""
+    n_bad = finish_kernel(euler, dt, layout, nxi, Q, V, A, W, VS, XC, BOUNDS, CODE, active)
+    state_rows_from_pin(Q, V, Y, active)
+    return n_bad
+
+
+@njit(cache=True)
+def actuate(update, h, lag, CMD, PM, F, F_SET, REAL, ROT, XC, XCD, XA, XAD, Q, IN, TAU, active):
+    """The sampled control step after the laws: the mixer (``sim.core.actuators.mix_rows``,
+    the motor lag stepped by the control period h) and, with ``update``, the
+    :func:`sampled_update`."""
+    mix_rows(h, lag, CMD, PM, F, F_SET, REAL, ROT, active)
+    if update:
+        sampled_update(h, XC, XCD, XA, XAD, Q, IN, TAU, active)
+
+
+def _bound_call(fn, *args) -> tuple:
+    """(fn bound for these arguments, the arguments): called as ``fn(*args)``."""
+    return bound(fn, *args), args
+
+
+def _bound_t(call):
+    """A call ``(fn, args)`` made as ``fn(t, *args)``, fn bound for a float t (None: None)."""
+    if call is None:
+        return None
+    fn, args = call
+    return bound(fn, 0.0, *args), args
+
+
 def _event_step(t_event: float, dt: float, n_steps: int) -> int | None:
     """The step k at which ``abs(k dt - t_event) < dt / 2`` (Simulator's test), if any."""
     k0 = int(round(t_event / dt))
@@ -339,28 +372,67 @@ class UamClosedLoop:
         self._y_t = math.nan  # Y (and REF, AREF) hold the state at this time
         self._stage1 = False  # A holds a(t, Q, V) with this step's inputs
         self._tv = p.time_varying or self.dist.any_varying  # inputs or models vary with t
-        # the arguments of the hot calls, once (the arrays live as long as the system)
+        # the hot calls with their arguments, bound once (the arrays live as long as the
+        # system): ``uam_pin.jit.bound`` resolves each compiled kernel for its argument
+        # types, so a call skips numba's dispatch
         common = (p.layout, p.nxi)
-        self._tau_args = {
-            id(self.Q): (1, self.dt, *common, self.Q, self.V, self.A, self.W, self.QS, self.VS,
-                         self.IN, self.TAU, self.active),
-            id(self.QS): (1, self.dt, *common, self.QS, self.VS, self.A, self.W, self.QS,
-                          self.VS, self.IN, self.TAU, self.active),
+        self._tau_calls = {
+            id(Q): _bound_call(stage_kernel, 1, self.dt, *common, Q, V, self.A, self.W,
+                               self.QS, self.VS, self.IN, self.TAU, self.active)
+            for Q, V in ((self.Q, self.V), (self.QS, self.VS))
         }  # fmt: skip
         self._aba = {id(self.Q): p.bind_aba(self.Q, self.V, self.TAU, self.A),
                      id(self.QS): p.bind_aba(self.QS, self.VS, self.TAU, self.A)}  # fmt: skip
-        self._stage_args = [(s, self.dt, *common, self.Q, self.V, self.A, self.W, self.QS,
-                             self.VS, self.IN, self.TAU, self.active)
-                            for s in (2, 3, 4)]  # fmt: skip
-        self._finish_args = (self.euler, self.dt, *common, self.Q, self.V, self.A, self.W,
-                             self.VS, self.XC, self.BOUNDS, self.CODE, self.active)  # fmt: skip
-        self._update_args = (self.control_dt, self.XC, self.XCD, self.XA, self.XAD, self.Q,
-                             self.IN, self.TAU, self.active)  # fmt: skip
+        self._stage_calls = [
+            (s, *_bound_call(stage_kernel, s, self.dt, *common, self.Q, self.V, self.A, self.W,
+                             self.QS, self.VS, self.IN, self.TAU, self.active))
+            for s in (2, 3, 4)
+        ]  # fmt: skip
+        self._finish_call = _bound_call(
+            finish_kernel, self.euler, self.dt, *common, self.Q, self.V, self.A, self.W,
+            self.VS, self.XC, self.BOUNDS, self.CODE, self.active)  # fmt: skip
+        self._rows_call = _bound_call(state_rows_from_pin, self.Q, self.V, self.Y, self.active)
+        self._ref_call = _bound_t(self.refs.call(self.REF, self.active))
+        self._aref_call = _bound_t(self.arefs.call(self.AREF, self.active))
+        # the sampled control step after the laws: the mixer, the Euler step of XC and XA
+        # and the stage-1 force, in one kernel (``actuate``; called as fn(update, *args))
+        _, mix_args = self.mixer.call(self.CMD, self.REAL, self.ROT, self.control_dt,
+                                      self.active, True)  # fmt: skip
+        act_args = (*mix_args[:-1], self.XC, self.XCD, self.XA, self.XAD, self.Q, self.IN,
+                    self.TAU, self.active)  # fmt: skip
+        self._actuate_call = (bound(actuate, True, *act_args), act_args)
         self._tau1 = False  # TAU holds the stage-1 force at (Q, inputs of now)
         self._law_calls: dict[tuple, tuple] = {}
-        self._projections = [c for c in (self.law.project_call(self.XC, self.active),
-                                         self.arm.project_call(self.XA, self.active)) if c]
+        self._projections = [_bound_t(c) for c in (self.law.project_call(self.XC, self.active),
+                                                   self.arm.project_call(self.XA, self.active))
+                             if c]  # fmt: skip
+        rec = self.recorder
+        rec_args = (rec.REC, rec.offsets, rec.n_rec, self.Q, self.V, self.Y, self.REF, self.CMD,
+                    self.IN, self.ROT, self.AREF, self.TR, self.LYA, self.A, self.FRAME,
+                    self.PAY, self.XC, self.active)  # fmt: skip
+        self._record_call = (bound(record_kernel, 0, *rec_args), rec_args)  # fn(i, *args)
+        self._lyapunov_call = _bound_t(self.law.lyapunov_call(
+            self.XC, self.Y, self.REF, self.TR, self.LYA, self.active))  # fmt: skip
+        self._fk_calls = []
+        for chain, members in self._fk_chains:
+            mask = self.active if members.all() else np.zeros(K, dtype=np.bool_)
+            args = (self.Q, *chain, self.FRAME, mask)
+            self._fk_calls.append((bound(frame_rows, *args), args, members))
         self.has_events = bool(self._schedule)
+        # the sampled control step of a batch without an oracle, its calls in a row
+        self._plan = None
+        if not self.continuous and not self.needs_truth and self._ref_call is not None and (
+            self._aref_call is not None or not self.arefs.any
+        ):
+            aref = self._aref_call or (None, ())
+            self._plan = (*self._rows_call, *self._ref_call, *aref,
+                          *self._law_pair(self.Q, self.V, self.XC, self.XA, self.TR_last),
+                          *self._actuate_call, tuple(self._projections))  # fmt: skip
+            # the step then also writes the state rows of the new state (finish_observe)
+            self._finish_call = _bound_call(
+                finish_observe, self.euler, self.dt, *common, self.Q, self.V, self.A, self.W,
+                self.VS, self.XC, self.BOUNDS, self.CODE, self.Y, self.active)  # fmt: skip
+        self._y_fresh = False  # Y holds the rows of (Q, V) (finish_observe)
         self.dist.fill(0.0, self.WEXT, self.active)  # the constant wrenches, once
 
     # ---------------------------------------------------------------- pieces
@@ -370,7 +442,8 @@ class UamClosedLoop:
             self.dist.fill(t, self.WEXT, self.active)
             self.plant.apply_time(t)
         if not (self._tau1 and Q is self.Q):
-            stage_kernel(*self._tau_args[id(Q)])  # Q is self.Q or self.QS
+            fn, args = self._tau_calls[id(Q)]  # Q is self.Q or self.QS
+            fn(*args)
         self._tau1 = False
         self._aba[id(Q)][0]()
 
@@ -380,21 +453,38 @@ class UamClosedLoop:
         self.dist.fill(t, self.WEXT, self.active)
         self.plant.truth(self.Q, self.V, A, self.WEXT, TR, self.MASS, self.RNEA, self.active)
 
+    def _references(self, t) -> None:
+        """REF and AREF at t (one bound kernel each when the batch has one of each)."""
+        if self._ref_call is not None:
+            fn, args = self._ref_call
+            fn(t, *args)
+        else:
+            self.refs.fill(t, self.REF, self.active)
+        if self._aref_call is not None:
+            fn, args = self._aref_call
+            fn(t, *args)
+        elif self.arefs.any:
+            self.arefs.fill(t, self.AREF, self.active)
+
     def _observe(self, t, Q, V) -> None:
         state_rows_from_pin(Q, V, self.Y, self.active)
-        self.refs.fill(t, self.REF, self.active)
-        self.arefs.fill(t, self.AREF, self.active)
+        self._references(t)
 
-    def _laws(self, t, Q, V, XC, XA, TR, lag: bool) -> None:
-        """Vehicle law, arm law and mixer at (t, Q, V, XC, XA); Y, REF, AREF at t."""
-        key = (id(Q), id(TR))  # the arrays are the system's own: bind each combination once
+    def _law_pair(self, Q, V, XC, XA, TR) -> tuple:
+        """The vehicle and arm law calls on these arrays, bound once per combination."""
+        key = (id(Q), id(TR))  # the arrays are the system's own
         calls = self._law_calls.get(key)
         if calls is None:
             calls = self._law_calls[key] = (
-                *self.law.call(XC, self.Y, self.REF, TR, self.CMD, self.XCD, self.active),
-                *self.arm.call(XA, Q, V, self.AREF, self.TARM, self.XAD, self.active),
-            )
-        fv, av, fa, aa = calls
+                *_bound_t(self.law.call(XC, self.Y, self.REF, TR, self.CMD, self.XCD,
+                                        self.active)),
+                *_bound_t(self.arm.call(XA, Q, V, self.AREF, self.TARM, self.XAD, self.active)),
+            )  # fmt: skip
+        return calls
+
+    def _laws(self, t, Q, V, XC, XA, TR, lag: bool) -> None:
+        """Vehicle law, arm law and mixer at (t, Q, V, XC, XA); Y, REF, AREF at t."""
+        fv, av, fa, aa = self._law_pair(Q, V, XC, XA, TR)
         fv(t, *av)
         fa(t, *aa)
         self.mixer.mix(self.CMD, self.REAL, self.ROT, self.control_dt, self.active, lag)
@@ -412,15 +502,32 @@ class UamClosedLoop:
                 self.grasp(j, t)
             elif kind == "release" and self.held[j]:
                 self.release(j, t)
-        self._y_t, self._stage1 = math.nan, False
+        self._y_t, self._stage1, self._y_fresh = math.nan, False, False
 
     def control(self, t: float, update: bool) -> None:
         """Measure, evaluate the laws and the mixer; sampled: step XC, XA by Euler."""
+        if self._plan is not None:  # sampled, no oracle: the bound calls in a row
+            (rows, rows_a, ref, ref_a, aref, aref_a, law, law_a, arm, arm_a, act, act_a,
+             projections) = self._plan  # fmt: skip
+            if not self._y_fresh:
+                rows(*rows_a)
+            ref(t, *ref_a)
+            if aref is not None:
+                aref(t, *aref_a)
+            self._y_t = t
+            law(t, *law_a)
+            arm(t, *arm_a)
+            act(update, *act_a)  # mixer, and the Euler step of XC, XA with update
+            self._stage1 = False
+            if update:
+                self._tau1 = not self._tv  # TAU holds the stage-1 force (inputs of now)
+                for fn, args in projections:
+                    fn(t, *args)
+            return
         active = self.active
-        state_rows_from_pin(self.Q, self.V, self.Y, active)
-        self.refs.fill(t, self.REF, active)
-        if self.arefs.any:
-            self.arefs.fill(t, self.AREF, active)
+        fn, args = self._rows_call
+        fn(*args)
+        self._references(t)
         self._y_t = t
         TR = self.TR_last
         if self.needs_truth:
@@ -432,12 +539,18 @@ class UamClosedLoop:
                 self.dist.fill(t, self.WEXT, active)
                 self.plant.truth(self.Q, self.V, self.ZERO_A, self.WEXT, TR, self.MASS,
                                  self.RNEA, missing)  # fmt: skip
-        self._laws(t, self.Q, self.V, self.XC, self.XA, TR, True)
         self._stage1 = False
-        if self.continuous and self.needs_truth:
-            self.IN_CTRL[:] = self.IN  # the stages overwrite the inputs
-        if update and not self.continuous:
-            sampled_update(*self._update_args)
+        if self.continuous:
+            self._laws(t, self.Q, self.V, self.XC, self.XA, TR, True)
+            if self.needs_truth:
+                self.IN_CTRL[:] = self.IN  # the stages overwrite the inputs
+            return
+        fv, av, fa, aa = self._law_pair(self.Q, self.V, self.XC, self.XA, TR)
+        fv(t, *av)
+        fa(t, *aa)
+        fn, args = self._actuate_call  # mixer, and the Euler step with update
+        fn(update, *args)
+        if update:
             self._tau1 = not self._tv  # TAU holds the stage-1 force (inputs of now)
             for fn, args in self._projections:
                 fn(t, *args)
@@ -456,13 +569,13 @@ class UamClosedLoop:
                 self.TR_last[active] = self.TR[active]
                 self.has_last |= active
             if self.record_truth:
-                self.law.lyapunov(t, self.XC, self.Y, self.REF, self.TR, self.LYA, active)
+                fn, args = self._lyapunov_call
+                fn(t, *args)
         if self._any_fk:
             self._kinematics()
         rec = self.recorder
-        record_kernel(rec.i, rec.REC, rec.offsets, rec.n_rec, self.Q, self.V, self.Y, self.REF,
-                      self.CMD, self.IN, self.ROT, self.AREF, self.TR, self.LYA, self.A,
-                      self.FRAME, self.PAY, self.XC, active)  # fmt: skip
+        fn, args = self._record_call
+        fn(rec.i, *args)
         rec.advance(t)
 
     def step(self, k: int, t: float):
@@ -471,16 +584,31 @@ class UamClosedLoop:
             return self._continuous_step(t)
         if not self._stage1:
             self._accel(t, self.Q, self.V)
+        if self._plan is not None and not self._tv and not self.euler:  # the bound calls
+            aba = self._aba[id(self.QS)]
+            (_, f2, a2), (_, f3, a3), (_, f4, a4) = self._stage_calls
+            f2(*a2)
+            aba[0]()
+            f3(*a3)
+            aba[0]()
+            f4(*a4)
+            aba[0]()
+            fn, args = self._finish_call
+            n_bad = fn(*args)
+            self._y_fresh = True
+            return self.CODE if n_bad else None
         if not self.euler:
             aba = self._aba[id(self.QS)]
-            for args in self._stage_args:
+            for s, fn, args in self._stage_calls:
                 if self._tv:
-                    ts = t + stage_h(args[0], self.dt)
+                    ts = t + stage_h(s, self.dt)
                     self.dist.fill(ts, self.WEXT, self.active)
                     self.plant.apply_time(ts)
-                stage_kernel(*args)
+                fn(*args)
                 aba[0]()
-        n_bad = finish_kernel(*self._finish_args)
+        fn, args = self._finish_call
+        n_bad = fn(*args)
+        self._y_fresh = self._plan is not None
         return self.CODE if n_bad else None
 
     def _continuous_step(self, t: float):
@@ -501,7 +629,8 @@ class UamClosedLoop:
                 self._observe(ts, self.QS, self.VS)
                 self._laws(ts, self.QS, self.VS, self.XCS, self.XAS, self.TR_last, False)
                 self._accel(ts, self.QS, self.VS)
-        n_bad = finish_kernel(*self._finish_args)
+        fn, args = self._finish_call
+        n_bad = fn(*args)
         ok = active & (self.CODE == 0) if n_bad else active
         if self.euler:
             z_euler(dt, self.XC, self.XCD, ok)
@@ -547,8 +676,11 @@ class UamClosedLoop:
     def _kinematics(self) -> None:
         """The end effector's world position (and a held payload's pose) of each vehicle."""
         active = self.active
-        for (chain, members) in self._fk_chains:
-            frame_rows(self.Q, *chain, self.FRAME, members & active)
+        for fn, args, members in self._fk_calls:
+            mask = args[-1]
+            if mask is not active:
+                np.logical_and(members, active, out=mask)
+            fn(*args)
         for j in self._fk_python:
             if active[j]:
                 oMf = self.plant.frame_placement(j, self.Q[j], self._ee[j])
