@@ -147,6 +147,9 @@ def inertia_estimate_energy(J, J_v_hat, Gamma):
     return 0.5 * total
 
 
+_J_INDEX = ((0, 0), (0, 1), (0, 2), (1, 0), (1, 1), (1, 2), (2, 0), (2, 1), (2, 2))
+
+
 def J_from_Jv(J_v: np.ndarray) -> np.ndarray:
     """The symmetric (3, 3) inertia matrix of the 6-vector J_v (eq. 4.36 ordering).
 
@@ -160,10 +163,10 @@ def J_from_Jv(J_v: np.ndarray) -> np.ndarray:
     J_v = np.asarray(J_v, dtype=float)
     if J_v.ndim < 1 or J_v.shape[-1] != 6:
         raise InputError(f"J_v: expected shape (6,) or (..., 6), got {J_v.shape}")
-    xx, yy, zz, xy, yz, zx = np.moveaxis(J_v, -1, 0)
-    return np.stack(
-        [np.stack([xx, xy, zx], -1), np.stack([xy, yy, yz], -1), np.stack([zx, yz, zz], -1)], -2
-    )
+    J = np.empty((*J_v.shape[:-1], 3, 3))
+    for (r, c), i in zip(_J_INDEX, (0, 3, 5, 3, 1, 4, 5, 4, 2), strict=True):
+        J[..., r, c] = J_v[..., i]
+    return J
 
 
 def Jv_from_J(J: np.ndarray) -> np.ndarray:
