@@ -8,8 +8,8 @@ same run folder.
 
 - :class:`StateFeedbackFlight`: the UAM of the config in the batch engine with
   K = 1 (``sim.plants.uam``, stepped by ``sim.core.loop``; every scenario of Chs. 4-5);
-- :class:`IbvsFlight`: the bare IBVS vehicle of Table 3.2 in the image-based loop
-  of ``sim.vision.closed_loop`` (the scenarios of Ch. 3).
+- :class:`IbvsFlight`: the bare IBVS vehicle of Table 3.2 with its camera on the same
+  engine (``sim.plants.ibvs``, stepped by ``sim.core.loop``; the scenarios of Ch. 3).
 """
 
 from __future__ import annotations
@@ -22,14 +22,13 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.core.interrupt import STOP
 from sim.core.status import RunStatus
 from sim.io.metrics import ibvs_metrics, tracking_metrics
 from sim.io.plots import make_plots, plot_ibvs
 from sim.scenarios.build import build
 from sim.scenarios.config import RunConfig
 from sim.scenarios.ibvs import THESIS_BOUNDS, is_ibvs, lines_near_flight, scenario_for
-from sim.vision.closed_loop import ibvs_model, simulate_ibvs
+from sim.scenarios.ibvs_build import simulate_ibvs
 from uam_pin import UAM
 from uam_pin.frames import T_FLIP
 
@@ -109,21 +108,19 @@ class IbvsFlight:
         self.uam = UAM.load(vehicle="ibvs", arm=None)
 
     def fly(self, progress: bool = True, live=None) -> Flight:
-        """Simulate the scenario (no progress bar and no live view for this loop yet)."""
+        """Simulate the scenario (a progress bar as for state feedback; no live view yet)."""
         cfg = self.cfg
+        bar = _Progress(cfg["duration"], progress)
         started = time.perf_counter()
-        result = simulate_ibvs(self.scenario, cfg["seed"], model_data=ibvs_model(self.uam))
+        try:
+            result = simulate_ibvs(self.scenario, cfg["seed"], uam=self.uam, progress=bar)
+        finally:
+            bar.close()
         wall = time.perf_counter() - started
         arrays = _ibvs_arrays(result)
         t = arrays["t"]
         t_end = float(t[-1]) if len(t) else 0.0
-        status, reason = result["status"], ""
-        if status == RunStatus.TARGET_LOST:
-            reason = f"a line left the image at t = {result['t_lost']:.3f} s"
-        elif status == RunStatus.INTERRUPTED:
-            reason = f"{STOP.describe()} at t = {t_end:.3f} s"
-        elif status != RunStatus.COMPLETED:
-            reason = f"{status} at t = {t_end:.3f} s"
+        status, reason = result["status"], result["reason"]
         metrics = ibvs_metrics(result, t_settle=cfg["settle_time"])
         metrics.update(
             simulated_time_s=t_end,

@@ -60,6 +60,7 @@ __all__ = [
     "DIST_P_SIZE",
     "D_F_NONE",
     "D_F_EQ_4_29",
+    "virtual_frame_force",
 ]
 
 #: Constant external force [N] and torque [N m] per axis of Sec. 4.4.
@@ -93,6 +94,14 @@ def triangular_d_f(t: float) -> np.ndarray:
 def mass_factor_eq_4_30(t):
     """eq. 4.30 as a factor on the vehicle mass: ``1 + 0.5 sin(2 pi t / 6)``, in [0.5, 1.5]."""
     return 1.0 + 0.5 * math.sin(2.0 * math.pi * t / 6.0)
+
+
+@njit(cache=True)
+def virtual_frame_force(m, psi, d0, d1, d2):
+    """The force m R_z(psi) delta^v [N] NED of a disturbance acceleration delta^v [m/s^2]
+    fixed in the virtual-camera frame (eq. 2.22a: it turns with the yaw psi [rad])."""
+    cz, sz = math.cos(psi), math.sin(psi)
+    return m * (cz * d0 - sz * d1), m * (sz * d0 + cz * d1), m * d2
 
 
 @njit(cache=True)

@@ -9,7 +9,9 @@ decides *when* things happen, the system *how*:
     for k in 0..n_steps:                          t = k dt
         system.events(k, t)                       payload grasp / release
         control step (k % ctrl_every == 0, or every step in continuous mode):
-            system.control(t, update = k < n_steps)
+            codes = system.control(t, update = k < n_steps)
+            a vehicle with a code != 0 ends here (a sensor lost its target: the IBVS
+            camera); codes is None: none
         record step (k % out_every == 0): system.record(t)
         k == n_steps: done
         a stop request (``STOP``, set by a signal handler): every running vehicle ->
@@ -23,6 +25,8 @@ and at the end ``system.final_codes()`` on the last state. ``system.active`` (K,
 bool is the one mask every kernel reads. Sampled controllers (zero-order hold at
 ``control_dt``, states stepped by forward Euler at that rate) and continuous ones
 (states inside the RK4) differ only inside ``system.control`` and ``system.step``.
+A frozen vehicle's status is ``system.status_of(code)`` when the system has it
+(``RunStatus.DIVERGED`` otherwise), its reason ``system.reason(j, code)``.
 """
 
 from __future__ import annotations
@@ -84,6 +88,7 @@ def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome
     continuous = system.continuous
     report_every = max(1, n // 100)
     events = system.events if getattr(system, "has_events", True) else None
+    status_of = getattr(system, "status_of", None)
     started = time.perf_counter()
     k, t = 0, 0.0
     stop_reason = ""
@@ -92,8 +97,9 @@ def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome
         for j in np.flatnonzero(codes).tolist():
             if active[j]:
                 active[j] = False
-                status[j] = RunStatus.DIVERGED
-                reason[j] = f"{system.reason(j, int(codes[j]))} at t = {when:.3f} s"
+                code = int(codes[j])
+                status[j] = RunStatus.DIVERGED if status_of is None else status_of(code)
+                reason[j] = f"{system.reason(j, code)} at t = {when:.3f} s"
                 t_end[j], steps[j] = when, at_step
 
     try:
@@ -102,7 +108,11 @@ def run_loop(system, timing: Timing, *, progress=None, live=None) -> LoopOutcome
             if events is not None:
                 events(k, t)
             if continuous or k % ce == 0:
-                system.control(t, k < n)
+                codes = system.control(t, k < n)
+                if codes is not None:  # a sensor's vehicle ends here
+                    freeze(codes, t, k)
+                    if not active.any():
+                        break
             if k % oe == 0:
                 system.record(t)
                 if live is not None:

@@ -1,11 +1,22 @@
-"""The IBVS line-following closed loop of Ch. 3 on the Pinocchio model of the IBVS vehicle.
+"""The IBVS line-following closed loop of Ch. 3: its scenario, checks and signals.
+
+The loop itself is the engine's (``sim.core.loop.run_loop``): the IBVS vehicle of
+Table 3.2 on the multibody plant with its camera as a sensor (``sim.plants.ibvs``),
+built from an :class:`IbvsScenario` and run by ``sim.scenarios.ibvs_build.simulate_ibvs``.
+This module holds what a scenario is and what a run's signals are:
+
+- :class:`IbvsScenario` (Sec. 3.3 defaults), :class:`PitchProfile` (the user's pitch
+  reference theta*(t), a compiled row kernel like the references of
+  ``sim.references``), :func:`true_parameters` (D_h, b_h, D_l, b_l), the physics-rate
+  rule :func:`check_physics_rate` and the model :func:`ibvs_model`;
+- :func:`ibvs_signals`: from the recorded q, v and measurement rows of a run, the
+  noise-free features, the camera footprint, the true scaled velocities and the
+  lateral and height errors (NumPy at the output rate, after the run).
 
 Plant: ``UAM.load(vehicle="ibvs", arm=None)`` (Table 3.2: 2.3 kg, J = diag(0.03,
-0.03, 0.05)), forward dynamics ``pin.aba`` and RK4 on the manifold
-(``sim.core.integrators.rk4_step_aug``) with the controller state in the same RK4.
-Inputs on the body: thrust ``u = K_T f_T`` along +z FLU (= -b3 FRD), torque
-``T_FLIP tau_frd``, and the disturbance of eq. 2.22a: ``delta`` is defined in the
-virtual-camera frame, so the world force ``m R_z(psi) delta`` turns with the yaw.
+0.03, 0.05)). Inputs on the body: thrust ``u = K_T f_T`` along +z FLU (= -b3 FRD),
+torque ``T_FLIP tau_frd``, and the disturbance of eq. 2.22a: ``delta`` is defined in
+the virtual-camera frame, so the world force ``m R_z(psi) delta`` turns with the yaw.
 
 Sensing (``sim.vision.sensors``): features at 21.7 Hz and the outer-loop attitude at
 93.9 Hz, zero-order hold, Table 3.1 noise; the onboard virtual-camera transform
@@ -18,7 +29,7 @@ default 4 kHz gives |lambda| dt <= 0.28 (RK4 error per step < 1e-4 on those
 modes); 1 kHz (|lambda| dt = 1.1) is inside RK4's stability region but does not
 resolve them. ``check_physics_rate`` raises the rate when asked for less.
 
-``simulate_ibvs`` returns a dict of arrays sampled at ``output_rate_hz``:
+A run (``simulate_ibvs``) gives a dict of arrays sampled at ``output_rate_hz``:
 
 - ``t`` (N,); ``q`` (N,7); ``v`` (N,6); ``p_ned``, ``eta`` (N,3);
 - ``features`` (N,3) measured [s_psi, s_h, s_l] (held, noisy); ``features_true`` (N,3)
@@ -36,45 +47,22 @@ resolve them. ``check_physics_rate`` raises the rate when asked for less.
 from __future__ import annotations
 
 import math
-import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
-import pinocchio as pin
 
-from controllers.ibvs import (
-    IbvsController,
-    IbvsGainWarning,
-    IbvsMeasurement,
-    IbvsReference,
-    gain_condition_violations,
-    inner_loop_poles,
-)
-from sim.core.integrators import rk4_step_aug
-from sim.core.interrupt import STOP
-from sim.core.status import RunStatus
+from controllers.ibvs import inner_loop_poles
 from sim.vision.camera import Camera, camera_footprint
-from sim.vision.features import (
-    EPSILON_LATERAL,
-    desired_mu,
-    moment_features,
-    true_features,
-    virtual_lines_exact,
-)
-from sim.vision.sensors import (
-    ATTITUDE_RATE_HZ,
-    FEATURE_RATE_HZ,
-    TABLE_3_1_NOISE,
-    IbvsSensors,
-    NoiseSpec,
-)
+from sim.vision.features import EPSILON_LATERAL, moment_features, true_features, virtual_lines_exact
+from sim.vision.sensors import ATTITUDE_RATE_HZ, FEATURE_RATE_HZ, TABLE_3_1_NOISE, NoiseSpec
 from sim.vision.targets import LineTarget
 from uam_pin import UAM
-from uam_pin.errors import ConfigError, VisionError
-from uam_pin.frames import T_FLIP, from_thesis
+from uam_pin.frames import state_rows_from_pin
+from uam_pin.jit import njit
 from uam_pin.model import GRAVITY
-from uam_pin.rotations import euler_zyx
+from uam_pin.types import STATE_ETA, STATE_P, STATE_R, STATE_SIZE, STATE_V
 
 __all__ = [
     "PitchProfile",
@@ -82,21 +70,59 @@ __all__ = [
     "true_parameters",
     "check_physics_rate",
     "ibvs_model",
-    "simulate_ibvs",
+    "ibvs_signals",
+    "polyline_signed_distance",
+    "pitch_at",
+    "pitch_rows",
 ]
+
+
+@njit(cache=True)
+def pitch_at(t, prm):
+    """theta*(t) [rad] of a pitch row ``[n, (t0, t1, theta) * n]``: theta on [t0, t1), the
+    first segment that holds t; 0 elsewhere."""
+    for i in range(int(prm[0])):
+        o = 1 + 3 * i
+        if prm[o] <= t < prm[o + 1]:
+            return prm[o + 2]
+    return 0.0
+
+
+@njit(cache=True)
+def pitch_rows(t, P, REF, active):
+    """:func:`pitch_at` for every active vehicle into REF[k, 0] (``IBVS_REF_THETA``)."""
+    for k in range(P.shape[0]):
+        if active[k]:
+            REF[k, 0] = pitch_at(t, P[k])
 
 
 @dataclass(frozen=True)
 class PitchProfile:
-    """Piecewise-constant user pitch reference theta*(t): ``segments`` of (t0, t1, theta [rad])."""
+    """Piecewise-constant user pitch reference theta*(t): ``segments`` of (t0, t1, theta [rad]).
+
+    Written once, as the compiled :func:`pitch_at` on its row (``params()``); the engine
+    fills a batch's reference rows with :func:`pitch_rows` (``batch_kernel()``).
+    """
 
     segments: tuple = ()
 
+    @cached_property
+    def _row(self) -> np.ndarray:
+        row = np.zeros(1 + 3 * len(self.segments))
+        row[0] = len(self.segments)
+        for i, (t0, t1, th) in enumerate(self.segments):
+            row[1 + 3 * i : 4 + 3 * i] = float(t0), float(t1), float(th)
+        row.flags.writeable = False
+        return row
+
+    def params(self) -> np.ndarray:
+        return self._row
+
+    def batch_kernel(self):
+        return pitch_rows
+
     def __call__(self, t: float) -> float:
-        for t0, t1, th in self.segments:
-            if t0 <= t < t1:
-                return float(th)
-        return 0.0
+        return float(pitch_at(float(t), self._row))
 
 
 @dataclass(frozen=True)
@@ -186,29 +212,7 @@ def ibvs_model(uam: UAM | None = None) -> tuple:
     return uam.model, float(uam.total_mass), np.array(uam.vehicle_inertia(np.zeros(0))[1])
 
 
-def _state(q: np.ndarray, v: np.ndarray):
-    """(R_world_flu as nested tuples, eta (phi, theta, psi), eta_dot) of a free flyer.
-
-    eta is ZYX of R_ned_frd = T R_world_flu T (eq. 2.2), eta_dot = W^-1 omega_frd (eq. 2.4).
-    Scalar math: this runs at every RK4 stage.
-    """
-    x, y, z, w = float(q[3]), float(q[4]), float(q[5]), float(q[6])
-    Rw = (
-        (1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)),
-        (2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)),
-        (2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)),
-    )
-    # R_ned_frd = T Rw T, T = diag(1, -1, -1)
-    r20, r21, r22 = -Rw[2][0], Rw[2][1], Rw[2][2]
-    phi, theta, psi = euler_zyx(Rw[0][0], -Rw[1][0], r20, r21, r22)
-    w1, w2, w3 = float(v[3]), -float(v[4]), -float(v[5])  # omega_frd = T omega_flu
-    sf, cf = math.sin(phi), math.cos(phi)
-    tt, ct = math.tan(theta), math.cos(theta)
-    eta_dot = (w1 + sf * tt * w2 + cf * tt * w3, cf * w2 - sf * w3, (sf * w2 + cf * w3) / ct)
-    return Rw, (phi, theta, psi), eta_dot
-
-
-def _polyline_signed_distance(poly: np.ndarray, p: np.ndarray) -> float:
+def polyline_signed_distance(poly: np.ndarray, p: np.ndarray) -> float:
     """Signed distance of p (2,) to the nearest segment of poly (left of travel < 0)."""
     best = (math.inf, 0.0)
     for i in range(poly.shape[0] - 1):
@@ -224,202 +228,47 @@ def _polyline_signed_distance(poly: np.ndarray, p: np.ndarray) -> float:
     return best[1]
 
 
-def simulate_ibvs(
-    sc: IbvsScenario, seed: int = 0, enforce_rate: bool = True, model_data=None
-) -> dict:
-    """Run the closed loop of one scenario; see the module docstring for the result keys.
+def ibvs_signals(sc: IbvsScenario, arrays: dict, mu_star: float) -> dict[str, np.ndarray]:
+    """The signals of a run from its recorded rows (``sim.plants.ibvs``): q (N, 7), v (N, 6)
+    and the measured features (N, 3) ``features``.
 
-    Args:
-        sc: the scenario (``sim.scenarios.ibvs.make_scenario``).
-        seed: seed of the noise Generator.
-        enforce_rate: raise the physics rate to resolve the inner-loop poles
-            (``check_physics_rate``); False keeps ``sc.physics_rate_hz`` as given.
-        model_data: optional (pin.Model, mass, J (3,3)) to reuse a loaded model
-            (``ibvs_model``).
-
-    Raises:
-        VisionError: fewer than two lines, non-parallel lines for ``ibvs-line``,
-            focal length <= 0.
-        ConfigError: bad rates or gains.
+    Returns ``p_ned``, ``v_ned``, ``eta`` (N, 3), ``features_true`` (N, 3) (the closed
+    form of ``virtual_lines_exact`` for a straight parallel target, the true image
+    otherwise), ``footprint_ned`` (N, 4, 3), ``v_h``, ``v_l``, ``lateral_error`` and
+    ``height_error`` (N,), as the module docstring.
     """
-    if sc.require_parallel:
-        sc.target.require_parallel(sc.name)
+    q, v = np.ascontiguousarray(arrays["q"]), np.ascontiguousarray(arrays["v"])
+    n = q.shape[0]
+    Y = np.zeros((n, STATE_SIZE))
+    state_rows_from_pin(q, v, Y, np.ones(n, dtype=np.bool_))
+    p_ned, v_ned = Y[:, STATE_P : STATE_P + 3], Y[:, STATE_V : STATE_V + 3]
+    R, eta = Y[:, STATE_R : STATE_R + 9].reshape(n, 3, 3), Y[:, STATE_ETA : STATE_ETA + 3]
     cam = Camera(focal_px=sc.focal_px)
-    lam_nom = (1.0 + sc.focal_error) * sc.focal_px
-    if not (math.isfinite(lam_nom) and lam_nom > 0):
-        raise VisionError(
-            f"nominal focal length (1 + focal_error) * focal_px = {lam_nom!r} must be > 0 px"
-        )
-    for k in ("duration", "physics_rate_hz", "output_rate_hz", "K_T", "X3_star"):
-        val = getattr(sc, k)
-        if not (math.isfinite(val) and val > 0):
-            raise ConfigError(f"ibvs: {k} must be > 0, got {val!r}")
-    model, m, J = model_data if model_data is not None else ibvs_model()
-    data = model.createData()
-    ctrl = IbvsController(m, J, sc.gains, D_h_hat0=sc.D_h_hat0, D_l_hat0=sc.D_l_hat0)
-    rate = float(sc.physics_rate_hz)
-    lam_max = check_physics_rate(rate, ctrl.gains, np.diag(J))[1]
-    if enforce_rate:
-        new_rate = check_physics_rate(rate, ctrl.gains, np.diag(J))[0]
-        if new_rate > rate:
-            warnings.warn(
-                f"ibvs: physics rate {rate:g} Hz does not resolve the inner-loop pole "
-                f"{-lam_max:.0f} rad/s; using {new_rate:g} Hz",
-                stacklevel=2,
-            )
-            rate = new_rate
-    ratio = rate / sc.output_rate_hz
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise ConfigError(
-            f"ibvs: physics rate {rate:g} Hz must be an integer multiple of the output rate "
-            f"{sc.output_rate_hz:g} Hz"
-        )
-    every = int(round(ratio))
-    dt = 1.0 / rate
-    par = true_parameters(sc, m)
-    for msg in gain_condition_violations(ctrl.gains, par["b_h"], par["b_l"]):
-        warnings.warn(f"ibvs gains violate Theorem 3.2.1: {msg}", IbvsGainWarning, stacklevel=2)
-
-    mu_star = desired_mu(sc.target, cam, sc.X3_star)
-    rng = np.random.default_rng(seed)
-    sensors = IbvsSensors(
-        sc.target, cam, lam_nom, mu_star, sc.noise, rng,
-        sc.feature_rate_hz, sc.attitude_rate_hz, sc.epsilon,
-    )  # fmt: skip
-
-    x0 = np.concatenate([np.asarray(sc.p0_ned, float), np.asarray(sc.eta0, float)])
-    q, v = from_thesis(x0, np.zeros(6))
-    n_steps = int(round(sc.duration * rate))
-    n_out = n_steps // every + 1
-    centre = sc.target.centre_polyline()
-    z_t = sc.target.z_ned
-    dv = tuple(float(x) for x in sc.delta_v)
-    K_T, X3s, eps, lam = sc.K_T, sc.X3_star, sc.epsilon, sc.focal_px
+    lam, eps, X3s, z_t = sc.focal_px, sc.epsilon, sc.X3_star, sc.target.z_ned
     straight = sc.target.is_parallel_straight()
-    tau_max = None
-    if sc.tau_max_frd is not None:
-        tau_max = np.asarray(sc.tau_max_frd, dtype=float)
-        if tau_max.shape != (3,) or not np.all(tau_max > 0):
-            raise ConfigError(f"ibvs: tau_max_frd must be 3 positive limits [N m], got {tau_max}")
-
-    rec = {
-        k: np.full((n_out, n), np.nan)
-        for k, n in (("q", 7), ("v", 6), ("p_ned", 3), ("eta", 3), ("features", 3),
-                     ("features_true", 3), ("eta_outer", 3), ("tau_frd", 3),
-                     ("footprint_ned", 12))
-    }  # fmt: skip
-    scalars = ("est_e_h_hat", "est_v_h_hat", "est_D_h_hat", "est_e_l_hat", "est_v_l_hat",
-               "est_D_l_hat", "v_h", "v_l", "f_T", "u", "phi_ref", "theta_ref", "psi_ref",
-               "lateral_error", "height_error", "t")  # fmt: skip
-    for k in scalars:
-        rec[k] = np.full(n_out, np.nan)
-
-    status, t_lost = RunStatus.COMPLETED, math.nan
-    Rw, eta, eta_dot = _state(q, v)
-    p_ned = T_FLIP @ q[0:3]
-    R_ned = T_FLIP @ np.array(Rw) @ T_FLIP
-    eta_held, feat, _ = sensors.update(0.0, p_ned, R_ned, np.array(eta))
-    if not feat.visible:
-        raise VisionError(f"ibvs: a target line is outside the image at the initial pose {x0}")
-    xc = ctrl.x0(IbvsMeasurement(feat.s, eta_held, np.array(eta), np.array(eta_dot)))
-    i_out = 0
-    for k in range(n_steps + 1):
-        t = k * dt
-        Rw, eta, eta_dot = _state(q, v)
-        p_ned = T_FLIP @ q[0:3]
-        R_ned = T_FLIP @ np.array(Rw) @ T_FLIP
-        eta_held, feat, _ = sensors.update(t, p_ned, R_ned, np.array(eta))
-        if not feat.visible:
-            status, t_lost = RunStatus.TARGET_LOST, t
-            break
-        r = IbvsReference(sc.pitch(t))
-        s_meas = feat.s
-        if k % every == 0:
-            y = IbvsMeasurement(s_meas, eta_held, np.array(eta), np.array(eta_dot))
-            _, cmd = ctrl.evaluate(t, xc, y, r)
-            est = ctrl.estimates(xc, y)
-            if straight:  # closed form in V (equal to the exact image pipeline, tested)
-                av, rv = virtual_lines_exact(sc.target, lam, p_ned, eta[2])
-                s_true = moment_features(av, rv, mu_star, eps)
-            else:
-                s_true, _ = true_features(sc.target, cam, p_ned, R_ned, mu_star, eps)
-            psi = eta[2]
-            cz, sz = math.cos(psi), math.sin(psi)
-            v_ned = R_ned @ (T_FLIP @ v[0:3])
-            v_v = (cz * v_ned[0] + sz * v_ned[1], -sz * v_ned[0] + cz * v_ned[1], v_ned[2])
-            e_psi_t = s_true[0]
-            rec["t"][i_out] = t
-            rec["q"][i_out], rec["v"][i_out] = q, v
-            rec["p_ned"][i_out], rec["eta"][i_out] = p_ned, eta
-            rec["features"][i_out], rec["features_true"][i_out] = s_meas, s_true
-            tau_rec = cmd.tau_frd if tau_max is None else np.clip(cmd.tau_frd, -tau_max, tau_max)
-            rec["eta_outer"][i_out], rec["tau_frd"][i_out] = eta_held, tau_rec
-            rec["footprint_ned"][i_out] = camera_footprint(cam, p_ned, R_ned, z_t).ravel()
-            for name in ("e_h_hat", "v_h_hat", "D_h_hat", "e_l_hat", "v_l_hat", "D_l_hat"):
-                rec["est_" + name][i_out] = est[name]
-            rec["v_h"][i_out] = v_v[2] / X3s
-            rec["v_l"][i_out] = (
-                eps * lam / X3s * (v_v[0] * math.sin(e_psi_t) + v_v[1] * math.cos(e_psi_t))
-            )
-            rec["f_T"][i_out], rec["u"][i_out] = cmd.f_T, K_T * cmd.f_T
-            rec["phi_ref"][i_out], rec["theta_ref"][i_out] = cmd.phi_ref, cmd.theta_ref
-            rec["psi_ref"][i_out] = cmd.psi_ref
-            rec["lateral_error"][i_out] = _polyline_signed_distance(centre, p_ned[0:2])
-            rec["height_error"][i_out] = (z_t - p_ned[2]) - X3s
-            i_out += 1
-        if k == n_steps:
-            break
-        if STOP.signum:  # SIGINT / SIGTERM (sim.app.signals): end between two steps
-            status = RunStatus.INTERRUPTED
-            break
-        eta_o = eta_held
-
-        def deriv(qs, vs, zs, sdt, s_meas=s_meas, eta_o=eta_o, r=r, t=t):
-            Rws, eta_s, etad_s = _state(qs, vs)
-            ys = IbvsMeasurement(s_meas, eta_o, eta_s, etad_s)
-            zdot, cmd = ctrl.evaluate(t + sdt, zs, ys, r)
-            cz, sz = math.cos(eta_s[2]), math.sin(eta_s[2])
-            # world (NWU) force m T R_z(psi) delta^v, expressed in the body (FLU): Rw^T f_w
-            f0 = m * (cz * dv[0] - sz * dv[1])
-            f1 = -m * (sz * dv[0] + cz * dv[1])
-            f2 = -m * dv[2]
-            r0, r1, r2 = Rws
-            tau = cmd.tau_frd if tau_max is None else np.clip(cmd.tau_frd, -tau_max, tau_max)
-            gen = np.array(
-                [
-                    r0[0] * f0 + r1[0] * f1 + r2[0] * f2,
-                    r0[1] * f0 + r1[1] * f1 + r2[1] * f2,
-                    r0[2] * f0 + r1[2] * f1 + r2[2] * f2 + K_T * cmd.f_T,
-                    tau[0],
-                    -tau[1],
-                    -tau[2],
-                ]
-            )
-            return pin.aba(model, data, qs, vs, gen), zdot
-
-        q, v, xc = rk4_step_aug(model, q, v, xc, dt, deriv)
-        if not (math.isfinite(float(q.sum() + v.sum())) and abs(q[2]) < 1e4):
-            status = RunStatus.DIVERGED
-            break
-
-    out = {k: a[:i_out] for k, a in rec.items()}
-    out["footprint_ned"] = out["footprint_ned"].reshape(-1, 4, 3)
-    par_arr = {k: np.full(i_out, val) for k, val in par.items() if k in ("D_h", "D_l")}
-    out.update(par_arr)
-    out.update(
-        status=status,
-        t_lost=t_lost,
-        b_h=par["b_h"],
-        b_l=par["b_l"],
-        physics_rate_hz=rate,
-        focal_nominal_px=lam_nom,
-        X3_star=X3s,
-        target_lines_ned=np.stack(
-            [np.column_stack([p, np.full(len(p), z_t)]) for p in sc.target.polylines]
-        )
-        if len({len(p) for p in sc.target.polylines}) == 1
-        else None,
-    )
-    return out
-
-
+    centre = sc.target.centre_polyline()
+    s_true, foot = np.full((n, 3), np.nan), np.zeros((n, 4, 3))
+    lateral = np.zeros(n)
+    for i in range(n):
+        if straight:  # closed form in V (equal to the exact image pipeline, tested)
+            av, rv = virtual_lines_exact(sc.target, lam, p_ned[i], eta[i, 2])
+            s_true[i] = moment_features(av, rv, mu_star, eps)
+        else:
+            s_true[i] = true_features(sc.target, cam, p_ned[i], R[i], mu_star, eps)[0]
+        foot[i] = camera_footprint(cam, p_ned[i], R[i], z_t)
+        lateral[i] = polyline_signed_distance(centre, p_ned[i, 0:2])
+    cz, sz = np.cos(eta[:, 2]), np.sin(eta[:, 2])
+    vv0 = cz * v_ned[:, 0] + sz * v_ned[:, 1]  # R_z(psi)^T v_ned
+    vv1 = -sz * v_ned[:, 0] + cz * v_ned[:, 1]
+    e_psi = s_true[:, 0]
+    return {
+        "p_ned": p_ned.copy(),
+        "v_ned": v_ned.copy(),
+        "eta": eta.copy(),
+        "features_true": s_true,
+        "footprint_ned": foot,
+        "v_h": v_ned[:, 2] / X3s,
+        "v_l": eps * lam / X3s * (vv0 * np.sin(e_psi) + vv1 * np.cos(e_psi)),
+        "lateral_error": lateral,
+        "height_error": (z_t - p_ned[:, 2]) - X3s,
+    }

@@ -119,6 +119,14 @@ class IbvsSensors:
         self.eta_held = np.zeros(3)
         self.feat_held: FeatureSample | None = None
 
+    @property
+    def next_sample_time(self) -> float:
+        """The time [s] from which ``update`` takes a new sample (-inf before the first
+        frame): an update before it returns the held values and changes nothing."""
+        if self.feat_held is None:
+            return -math.inf
+        return min(self._next_att, self._next_feat)
+
     def _gauss(self, spec: tuple[float, float]) -> float:
         mean, std = spec
         return mean + (std * float(self.rng.standard_normal()) if std > 0.0 else 0.0)

@@ -17,7 +17,8 @@ from controllers.ibvs import DEFAULT_GAINS, IbvsGainWarning, outer_closed_loop
 from sim.io.metrics import ibvs_metrics
 from sim.io.plots import plot_ibvs
 from sim.scenarios.ibvs import THESIS_BOUNDS, initial_placement_thesis, make_scenario
-from sim.vision.closed_loop import PitchProfile, check_physics_rate, simulate_ibvs, true_parameters
+from sim.scenarios.ibvs_build import simulate_ibvs
+from sim.vision.closed_loop import PitchProfile, check_physics_rate, true_parameters
 from sim.vision.targets import LineTarget, parallel_lines, piecewise_linear_lines
 from uam_pin.errors import ConfigError, VisionError
 
@@ -240,3 +241,42 @@ def test_bad_inputs():
             make_scenario("ibvs-line", gains={"k_h": 3.0}, duration=0.01, noise="none", **FAST),
             enforce_rate=False,
         )
+
+
+def test_a_batch_gives_each_vehicle_its_run_alone_bitwise():
+    """K = 4 IBVS vehicles in one lockstep batch (different seeds, noise, gains, targets,
+    pitch and disturbances; one loses its target at 0.69 s): each gets bitwise the
+    arrays, status and end time it gets alone, and the lost one stops alone."""
+    from sim.scenarios.ibvs_build import simulate_ibvs_batch
+
+    opts = dict(FAST, duration=1.0)
+    scenarios = [
+        make_scenario("ibvs-line", noise="none", focal_error=0.0, **opts),
+        make_scenario("ibvs-line", **opts),  # Table 3.1 noise: seed 1 loses the target
+        make_scenario("ibvs-line", noise="none", delta_v=(0.0, 1.5, -0.5),
+                      gains={"K_psi": 3.0, "k_h": 1.1}, **opts),  # fmt: skip
+        make_scenario("ibvs-line-turn", noise="none", pitch=PitchProfile(((0.2, 0.6, -0.05),)),
+                      **opts),  # fmt: skip
+    ]
+    seeds = [0, 1, 2, 3]
+    batch = simulate_ibvs_batch(scenarios, seeds, enforce_rate=False)
+    assert [r["status"] for r in batch] == ["completed", "target_lost", "completed", "completed"]
+    assert batch[1]["t_lost"] == pytest.approx(0.692)
+    for sc, seed, got in zip(scenarios, seeds, batch, strict=True):
+        alone = simulate_ibvs(sc, seed=seed, enforce_rate=False)
+        assert (got["status"], got["reason"], got["t_end"]) == (
+            alone["status"], alone["reason"], alone["t_end"])  # fmt: skip
+        arrays = [k for k, v in alone.items() if isinstance(v, np.ndarray)]
+        assert "features" in arrays and "est_D_l_hat" in arrays
+        for k in arrays:
+            assert np.array_equal(got[k], alone[k], equal_nan=True), k
+    assert not np.array_equal(batch[0]["q"], batch[2]["q"])  # the cases do differ
+
+
+def test_a_batch_needs_one_time_grid():
+    from sim.scenarios.ibvs_build import simulate_ibvs_batch
+
+    scs = [make_scenario("ibvs-line", duration=0.01, **FAST),
+           make_scenario("ibvs-line", duration=0.02, **FAST)]  # fmt: skip
+    with pytest.raises(ConfigError, match="one time grid"):
+        simulate_ibvs_batch(scs, [0, 1], enforce_rate=False)

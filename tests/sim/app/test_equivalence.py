@@ -1,6 +1,6 @@
 """The batch engine with K = 1 reproduces the four old loops (issue 12 equivalence).
 
-``tests/data/equivalence/reference.npz`` holds what ``Simulator.run``,
+``tests/data/equivalence/reference.npz`` holds what ``Simulator.run``, ``simulate_ibvs``,
 ``simulate_nominal`` and ``simulate_translational`` produced (``make_reference.py``,
 ``cases.json``): 0.5 s of every controller on each scenario it flies, both
 integrators sampled and RK4 continuous, plus so101, the time-varying mass, motor lag,
@@ -31,7 +31,9 @@ sample up to the first one that does not, which must come no earlier than
 ``onset + SWITCH_MARGIN`` samples; afterwards the same status and trajectories
 within 2 cm. Every other law must match everywhere (they do, to ~1e-12).
 
-The three IBVS cases wait for the camera sensor on the multibody plant.
+The three IBVS cases (``simulate_ibvs``, its own loop then) run on the engine with the
+camera as a sensor of the multibody plant (``sim.plants.ibvs``): they agree to ~1e-11
+(the WORLD ABA; the law's states in the same RK4).
 """
 
 from __future__ import annotations
@@ -150,13 +152,28 @@ def test_rigid_plant_case_reproduces_simulate_nominal(case, reference):
     _compare(name, case["controller"], "rigid", arrays, out["status"], reference)
 
 
+@pytest.mark.parametrize("case", [pytest.param(c, id=mr.case_name(c))
+                                  for c in mr.ibvs_cases()])  # fmt: skip
+def test_ibvs_case_reproduces_the_old_ibvs_loop(case, reference):
+    from sim.scenarios.ibvs import make_scenario
+    from sim.scenarios.ibvs_build import simulate_ibvs
+
+    name = mr.case_name(case)
+    kw = {k: case[k] for k in ("noise", "focal_error") if k in case}
+    out = simulate_ibvs(make_scenario(case["scenario"], duration=case["duration"], **kw),
+                        case["seed"])  # fmt: skip
+    arrays = {k: np.asarray(v)[:: mr.EVERY] for k, v in out.items()
+              if isinstance(v, np.ndarray) and v.shape[:1] == out["t"].shape}  # fmt: skip
+    _compare(name, "ibvs", "ibvs", arrays, out["status"], reference)
+
+
 def test_every_stored_case_is_covered(reference):
-    """All 113 cases of cases.json are run above, except the three IBVS ones."""
+    """All 113 cases of cases.json are run above."""
     index = json.loads((DATA / "cases.json").read_text())["cases"]
     names = {c["name"] for c in index}
-    run = {mr.case_name(c) for c in mr.full_cases() + mr.nominal_cases()}
+    run = {mr.case_name(c) for c in mr.full_cases() + mr.nominal_cases() + mr.ibvs_cases()}
     assert len(names) == 113
-    assert names - run == {c["name"] for c in index if c.get("plant") == "ibvs"}
+    assert names == run
     sensitivity = json.loads((DATA / "sensitivity.json").read_text())
     sensitive = {name for name, d in sensitivity.items() if d > RTOL}
     laws = {mr.case_name(c): c["controller"] for c in mr.full_cases() + mr.nominal_cases()}

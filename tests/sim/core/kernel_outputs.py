@@ -175,6 +175,26 @@ def _loops() -> dict[str, np.ndarray]:
     for key, a in r.items():
         if isinstance(a, np.ndarray):
             out[f"rigid_loop_{key}"] = a
+    out.update(_ibvs_loop())
+    return out
+
+
+def _ibvs_loop() -> dict[str, np.ndarray]:
+    """Two IBVS vehicles (the camera a sensor, Table 3.1 noise, a torque limit, a pitch
+    step) on the engine: every kernel of ``sim.plants.ibvs`` and the IBVS law."""
+    from sim.scenarios.ibvs import make_scenario
+    from sim.scenarios.ibvs_build import simulate_ibvs_batch
+    from sim.vision.closed_loop import PitchProfile
+
+    opts = dict(physics_rate_hz=1000.0, duration=0.03)
+    scs = [make_scenario("ibvs-line", tau_max_frd=(5.0, 5.0, 0.5), **opts),
+           make_scenario("ibvs-line-turn", noise="none",
+                         pitch=PitchProfile(((0.01, 0.02, -0.05),)), **opts)]  # fmt: skip
+    out = {}
+    for j, r in enumerate(simulate_ibvs_batch(scs, [4, 5], enforce_rate=False)):
+        for key, a in r.items():
+            if isinstance(a, np.ndarray) and a.dtype.kind == "f":
+                out[f"ibvs_loop_{j}_{key}"] = a
     return out
 
 

@@ -9,7 +9,8 @@
   the latter), the default LOCAL ``pin.aba`` is not; ``rneaInParallel`` is bitwise
   ``pin.rnea``;
 - every kernel under ``UAM_NO_JIT=1`` gives the compiled kernel's bits (a subprocess
-  each way), and so does a whole closed loop whose controller is plain Python.
+  each way), and so do a whole closed loop whose controller is plain Python and
+  the IBVS loop (its camera a sensor).
 """
 
 from __future__ import annotations
