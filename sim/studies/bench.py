@@ -14,6 +14,15 @@ What it measures, each several times (median / min / max):
   away, constant disturbances) at dt = control_dt = 1 ms;
 - ``ratio_to_aba`` = step_us / aba_us of the same repetition, and the real-time
   factor at 1 kHz ``rtf_1khz = 1000 us / step_us``;
+- ``batch``: K vehicles in one lockstep batch of the engine (``sim.plants.uam.run_cases``
+  on K copies of the thesis UAM's ``figure8-moving-arm`` case: one model group, no
+  model randomization), for K = 1, 16, 64, 256, 1024, ``absc-modified`` and
+  ``geometric``: RK4 with and without the ground truth recorded, semi-implicit Euler
+  without it (1 thread: ``per_vehicle_step_us`` = the process's CPU time over K x
+  steps, ``time`` = "cpu"), and RK4 with 2 threads of Pinocchio's pool for K >= 64
+  (``time`` = "wall": the wall time over K x steps, since CPU time counts both
+  threads). ``ratio_to_aba`` divides by a bare ``pin.aba`` of the same repetition;
+  K x steps is about 128 000 vehicle-steps a repetition (2000 steps up to K = 64);
 - start-up: wall time of ``uam run hover --duration 1`` in a subprocess, with warm
   caches (after one discarded run) and from a clean cache (empty
   ``PYTHONPYCACHEPREFIX``, ``NUMBA_CACHE_DIR`` and ``UAM_CACHE_DIR``: all bytecode,
@@ -42,12 +51,15 @@ import numpy as np
 import pinocchio as pin
 
 from controllers import CONTROLLERS, controller_class
+from sim.app.batch import build_case
 from sim.app.run import resolve_config
 from sim.io.run_folder import write_atomic
-from sim.scenarios.build import build
+from sim.plants.uam import run_cases
+from sim.scenarios.build import build, timing_of
 from uam_pin.errors import ConfigError
 
-__all__ = ["run_bench", "measure_startup", "machine_info", "stats", "markdown_table", "write_bench"]
+__all__ = ["run_bench", "run_batch_bench", "measure_startup", "machine_info", "stats",
+           "markdown_table", "batch_markdown_table", "write_bench", "BATCH_SIZES"]  # fmt: skip
 
 #: (label, arm) pairs: the default 8-DOF UAM and a 6-DOF arm on the same vehicle.
 ARMS = (("thesis-8dof", "thesis"), ("so101-12dof", "so101"))
@@ -57,6 +69,15 @@ NOT_STATE_FEEDBACK = {
     "ibvs": "image-feature feedback: runs in the IBVS loop (sim.vision.closed_loop), "
     "not this scenario",
 }
+#: Batch sizes and laws of the ``batch`` list (issue 12).
+BATCH_SIZES = (1, 16, 64, 256, 1024)
+BATCH_CONTROLLERS = ("absc-modified", "geometric")
+#: Vehicle-steps of one batch repetition, and the most steps a repetition takes.
+BATCH_VEHICLE_STEPS, BATCH_MAX_STEPS = 128_000, 2000
+#: (integrator, truth recorded, threads) of the batch measurements; threads > 1 only
+#: from ``BATCH_THREADS_FROM`` vehicles on.
+BATCH_VARIANTS = (("rk4", False, 1), ("rk4", True, 1), ("euler", False, 1), ("rk4", False, 2))
+BATCH_THREADS_FROM = 64
 STARTUP_ARGS = ("run", "hover", "--duration", "1", "--no-plots", "--no-replay", "--quiet")
 
 
@@ -148,6 +169,81 @@ def _closed_loop(arm, controller, integrator, steps, repeat, aba_number) -> dict
     }
 
 
+def _batch_steps(K: int, quick: bool) -> int:
+    if quick:
+        return 50
+    return max(50, min(BATCH_MAX_STEPS, BATCH_VEHICLE_STEPS // K))
+
+
+def _batch_cases(controller: str, integrator: str, K: int, steps: int) -> tuple:
+    """K copies of the thesis UAM's bench case and the time grid of ``steps`` steps."""
+    cfg = resolve_config(
+        SCENARIO,
+        {"controller": controller, "arm": "thesis", "integrator": integrator,
+         "duration": steps * 1e-3},
+    None)  # fmt: skip
+    return [build_case(cfg) for _ in range(K)], timing_of(cfg), cfg
+
+
+def _batch_row(cases, timing, cfg, truth: bool, threads: int, repeat: int,
+               aba_number: int) -> dict:  # fmt: skip
+    """Time ``repeat`` runs of one batch; per vehicle-step [us] and ratio to a bare aba."""
+    K = len(cases)
+    kw = dict(mode=cfg["mode"], integrator=cfg["integrator"], record_truth=truth,
+              n_threads=threads, sink=lambda j, case: None)  # fmt: skip
+    warm = dataclasses.replace(timing, n_steps=min(timing.n_steps, 20))
+    run_cases(cases[: min(K, 2)], warm, **kw)  # kernels from numba's cache, first binds
+    setup = build(cfg)  # the bare aba's model and state
+    per_step, aba_us, ratios = [], [], []
+    for _ in range(repeat):
+        aba = _bare_aba_us(setup, aba_number)
+        cpu0, wall0 = time.process_time(), time.perf_counter()
+        run_cases(cases, timing, **kw)
+        cpu, wall = time.process_time() - cpu0, time.perf_counter() - wall0
+        us = (cpu if threads == 1 else wall) / (K * timing.n_steps) * 1e6
+        per_step.append(us)
+        aba_us.append(aba)
+        ratios.append(us / aba)
+    return {
+        "uam": ARMS[0][0],
+        "arm": "thesis",
+        "controller": cfg["controller"],
+        "integrator": cfg["integrator"],
+        "batch_size": K,
+        "threads": threads,
+        "truth": truth,
+        "time": "cpu" if threads == 1 else "wall",
+        "steps": timing.n_steps,
+        "per_vehicle_step_us": stats(per_step),
+        "aba_us": stats(aba_us),
+        "ratio_to_aba": stats(ratios),
+    }
+
+
+def run_batch_bench(*, quick: bool = False, batch_sizes=BATCH_SIZES,
+                    controllers=BATCH_CONTROLLERS, variants=BATCH_VARIANTS,
+                    echo=print) -> list[dict]:  # fmt: skip
+    """The ``batch`` list of bench.json (module docstring); quick: 50 steps, 2 repeats."""
+    repeat = 2 if quick else 3
+    aba_number = 2000 if quick else 20000
+    rows = []
+    for name in controllers:
+        for integrator in dict.fromkeys(v[0] for v in variants):
+            K_max = max(batch_sizes)
+            built, _, cfg = _batch_cases(name, integrator, K_max, BATCH_MAX_STEPS)
+            for K in batch_sizes:
+                steps = _batch_steps(K, quick)
+                timing = dataclasses.replace(timing_of(cfg), n_steps=steps)
+                for integ, truth, threads in variants:
+                    if integ != integrator or (threads > 1 and K < BATCH_THREADS_FROM
+                                               and not quick):  # fmt: skip
+                        continue
+                    row = _batch_row(built[:K], timing, cfg, truth, threads, repeat, aba_number)
+                    rows.append(row)
+                    echo(_batch_line(row))
+    return rows
+
+
 def run_bench(
     *,
     quick: bool = False,
@@ -155,6 +251,8 @@ def run_bench(
     arms=ARMS,
     integrators=("rk4", "euler"),
     startup: bool = True,
+    batch: bool = True,
+    batch_sizes=BATCH_SIZES,
     echo=print,
 ) -> dict:
     """All closed-loop measurements (and start-up unless ``startup=False``) as a dict."""
@@ -174,6 +272,7 @@ def run_bench(
             "quick": quick,
         },
         "closed_loop": [],
+        "batch": [],
         "skipped": [],
     }
     for name in names:
@@ -212,6 +311,10 @@ def run_bench(
                 }
                 out["closed_loop"].append(row)
                 echo(_row_line(row))
+    if batch:
+        laws = [n for n in BATCH_CONTROLLERS if n in available]
+        out["batch"] = run_batch_bench(quick=quick, batch_sizes=batch_sizes, controllers=laws,
+                                       echo=echo)  # fmt: skip
     if startup:
         out["startup"] = measure_startup(repeat=2 if quick else 3, cold=True)
         for key in ("warm_s", "cold_s"):
@@ -284,6 +387,33 @@ def _row_line(row: dict) -> str:
         f"step {_fmt(row['step_us'], '7.1f')} us  aba {_fmt(row['aba_us'], '4.2f')} us  "
         f"ratio {_fmt(row['ratio_to_aba'], '6.1f')}  rtf@1kHz {row['rtf_1khz']['median']:5.2f}"
     )
+
+
+def _batch_line(row: dict) -> str:
+    return (
+        f"batch K={row['batch_size']:<5d} {row['integrator']:<5s} {row['controller']:<14s} "
+        f"truth={'on ' if row['truth'] else 'off'} threads={row['threads']} "
+        f"{_fmt(row['per_vehicle_step_us'], '6.2f')} us/vehicle-step ({row['time']})  "
+        f"aba {_fmt(row['aba_us'], '4.2f')} us  ratio {_fmt(row['ratio_to_aba'], '5.2f')}"
+    )
+
+
+def batch_markdown_table(result: dict) -> str:
+    """The batch rows as a markdown table (median [min, max])."""
+    lines = [
+        "| controller | integrator | truth | threads | K | per vehicle-step [us] | "
+        "bare aba [us] | per vehicle-step / aba |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for row in result.get("batch", []):
+        time_kind = "" if row["time"] == "cpu" else " (wall)"
+        lines.append(
+            f"| {row['controller']} | {row['integrator']} | {'on' if row['truth'] else 'off'} "
+            f"| {row['threads']}{time_kind} | {row['batch_size']} | "
+            f"{_fmt(row['per_vehicle_step_us'], '.2f')} | {_fmt(row['aba_us'], '.2f')} | "
+            f"{_fmt(row['ratio_to_aba'], '.2f')} |"
+        )
+    return "\n".join(lines)
 
 
 def markdown_table(result: dict) -> str:

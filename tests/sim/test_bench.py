@@ -3,7 +3,8 @@
 Timings on a shared machine are not assertable; what is: every registered
 controller is either measured or skipped with a reason, the statistics are
 ordered (min <= median <= max), the ratio and the real-time factor are the
-quotients they claim to be, and bench.json round-trips.
+quotients they claim to be, the ``batch`` list holds every (law, K, integrator,
+truth, threads) asked for, and bench.json round-trips.
 """
 
 from __future__ import annotations
@@ -14,7 +15,10 @@ import pytest
 
 from controllers import CONTROLLERS
 from sim.cli.uam import main
-from sim.studies.bench import measure_startup, run_bench, stats
+from sim.studies.bench import BATCH_VARIANTS, measure_startup, run_bench, stats
+
+BATCH_KEYS = {"uam", "arm", "controller", "integrator", "batch_size", "threads", "truth",
+              "time", "steps", "per_vehicle_step_us", "aba_us", "ratio_to_aba"}  # fmt: skip
 
 
 def _check_stats(s: dict) -> None:
@@ -32,7 +36,7 @@ def test_quick_bench_writes_consistent_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
     code = main(
         ["bench", "--quick", "--no-startup", "--controllers", "geometric,absc-modified",
-         "--out", str(out), "--markdown"]
+         "--out", str(out), "--markdown", "--batch-sizes", "1,3"]
     )  # fmt: skip
     assert code == 0
     data = json.loads(out.read_text())
@@ -57,15 +61,38 @@ def test_quick_bench_writes_consistent_json(tmp_path, capsys):
         assert r["rtf_1khz"]["max"] == pytest.approx(1000.0 / r["step_us"]["min"])
         # a closed-loop step does at least four ABA calls (RK4) or one (Euler)
         assert r["ratio_to_aba"]["median"] > (4.0 if r["integrator"] == "rk4" else 1.0)
+    _check_batch(data["batch"], ("geometric", "absc-modified"), (1, 3))
     text = capsys.readouterr().out
     assert "| UAM | integrator | controller |" in text and f"wrote {out}" in text
+    assert "| controller | integrator | truth | threads | K |" in text
+
+
+def _check_batch(rows, laws, sizes):
+    """Every (law, K, variant) once, with consistent statistics (quick mode: 50 steps)."""
+    seen = [(r["controller"], r["batch_size"], r["integrator"], r["truth"], r["threads"])
+            for r in rows]  # fmt: skip
+    want = [(law, K, *v) for law in laws for K in sizes for v in BATCH_VARIANTS]
+    assert sorted(seen) == sorted(want)
+    for r in rows:
+        assert set(r) == BATCH_KEYS
+        assert (r["uam"], r["arm"], r["steps"]) == ("thesis-8dof", "thesis", 50)
+        assert r["time"] == ("cpu" if r["threads"] == 1 else "wall")
+        for key in ("per_vehicle_step_us", "aba_us", "ratio_to_aba"):
+            _check_stats(r[key])
+        lo = r["per_vehicle_step_us"]["min"] / r["aba_us"]["max"]
+        hi = r["per_vehicle_step_us"]["max"] / r["aba_us"]["min"]
+        assert lo * (1 - 1e-12) <= r["ratio_to_aba"]["median"] <= hi * (1 + 1e-12)
+        # a vehicle-step of RK4 holds four ABA columns, each at least 0.4 of a bare aba
+        if r["integrator"] == "rk4" and r["threads"] == 1:
+            assert r["ratio_to_aba"]["min"] > 1.6
 
 
 def test_every_registered_controller_is_measured_or_skipped():
     data = run_bench(
         quick=True, arms=(("thesis-8dof", "thesis"),), integrators=("euler",),
-        startup=False, echo=lambda *_: None,
+        startup=False, batch=False, echo=lambda *_: None,
     )  # fmt: skip
+    assert data["batch"] == []
     measured = {r["controller"] for r in data["closed_loop"]}
     skipped = {s["controller"] for s in data["skipped"]}
     assert set(CONTROLLERS) <= measured | skipped
