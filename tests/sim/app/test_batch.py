@@ -144,3 +144,14 @@ def test_without_the_truth_the_run_is_the_same_minus_its_truth_arrays(controller
     assert set(full) - set(lean) == truth and set(lean) <= set(full)
     for key in lean:
         assert lean[key].tobytes() == full[key].tobytes(), key
+
+
+def test_run_batch_is_the_package_entry_point(batch):
+    """``from sim import run_batch`` is ``sim.app.batch.run_batch``: same cases, same bits."""
+    import sim
+
+    assert sim.run_batch is run_batch and "run_batch" in sim.__all__
+    configs, res = batch
+    out = sim.run_batch(configs[:1])
+    assert isinstance(out, sim.BatchResult)
+    _same_case(out[0], res[0], 0)
