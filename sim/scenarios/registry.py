@@ -12,8 +12,8 @@ Each entry is a partial config merged over ``sim.scenarios.config.DEFAULTS``. So
   disturbances (the thesis states them for scenario 1; Ch. 5 applies them to all).
 - ``ibvs-line``, ``ibvs-line-turn``: Ch. 3, the bare IBVS vehicle of Table 3.2 over
   two parallel lines (Sec. 3.3) or a line with a 30 deg turn (Sec. 3.4), flown by the
-  image-based controller; defined in ``sim.scenarios.ibvs``, flown by
-  ``sim.vision.closed_loop``.
+  image-based controller; defined in ``sim.scenarios.ibvs``, flown on the engine by
+  ``sim.scenarios.ibvs_build`` (``sim.plants.ibvs``: the camera a sensor).
 - ``pick-and-place``: Table 4.4 to 90 s (the last row starts at 80 s), with the
   cube of Table 4.2 picked on table 1 at 29 s and released on table 2 at 70 s
   ("Extending" at 67 s read as "Extended"); tables placed by ``sim.scenarios.pick_place``.

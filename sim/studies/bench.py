@@ -66,8 +66,8 @@ ARMS = (("thesis-8dof", "thesis"), ("so101-12dof", "so101"))
 SCENARIO = "figure8-moving-arm"
 #: Registered controllers that are not state feedback on ``VehicleState`` (own loop).
 NOT_STATE_FEEDBACK = {
-    "ibvs": "image-feature feedback: runs in the IBVS loop (sim.vision.closed_loop), "
-    "not this scenario",
+    "ibvs": "image-feature feedback: flies the IBVS vehicle with its camera "
+    "(sim.plants.ibvs), not this scenario",
 }
 #: Batch sizes and laws of the ``batch`` list (issue 12).
 BATCH_SIZES = (1, 16, 64, 256, 1024)
