@@ -83,10 +83,28 @@ class Mixer:
                 elif d < 0:
                     scale = min(scale, (base - self.f_min) / -d)
             f = f_rest + max(0.0, scale) * f_yaw
-        f = np.minimum(np.maximum(f, self.f_min), self.f_max)  # np.clip, 3x cheaper
-        saturated = bool(np.any(f != f_cmd))
+        out = self.realize(f)
+        return Allocation(f_cmd, out.f, out.u, out.tau_frd, bool(np.any(out.f != f_cmd)))
+
+    def realize(self, f_cmd: np.ndarray) -> Allocation:
+        """What rotor thrust commands f_cmd (n,) [N] realize: each rotor clamped to
+        [f_min, f_max], and the wrench ``B f`` of the clamped thrusts (the rotor-thrust
+        input path: rotor-level control, and the last step of :meth:`allocate`)."""
+        f = np.minimum(np.maximum(f_cmd, self.f_min), self.f_max)  # np.clip, 3x cheaper
         wrench = self.B @ f
-        return Allocation(f_cmd, f, float(wrench[0]), wrench[1:4], saturated)
+        return Allocation(f_cmd, f, float(wrench[0]), wrench[1:4], bool(np.any(f != f_cmd)))
+
+    def torque_authority(self, u: float) -> np.ndarray:
+        """The largest |tau_i| [N m] about each FRD axis at collective thrust u [N] with
+        the other two torques zero, every rotor inside [f_min, f_max] (3,)."""
+        f_u = self._B_pinv[:, 0] * u
+        out = np.zeros(3)
+        for i in range(3):
+            d = self._B_pinv[:, i + 1]
+            room = [((self.f_max - f) / x if x > 0 else (f - self.f_min) / -x)
+                    for f, x in zip(f_u.tolist(), d.tolist(), strict=True) if x != 0.0]  # fmt: skip
+            out[i] = max(0.0, min(room)) if room else 0.0
+        return out
 
     def wrench(self, f: np.ndarray) -> tuple[float, np.ndarray]:
         """(u, tau_frd) realized by rotor thrusts f (no clamping)."""

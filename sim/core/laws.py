@@ -16,6 +16,13 @@ state rows ``Y``, the references ``REF`` and (oracles only) the truth ``TR``:
 :func:`vehicle_law` picks the right one. The arm's joint controllers have the same
 two forms (:class:`KernelArmLaw` on ``controllers.arm_pid.ArmBatchLaw``,
 :class:`PythonArmLaw` for any object with the ``ArmPID`` methods).
+
+A learning environment (``sim.gym``) commands the vehicles itself: :class:`ActionLaw`
+writes the command rows from an action array ``ACT`` (the collective thrust and body
+torques), alone or added to a base law's commands (a residual on a named controller),
+or leaves them to the mixer (rotor thrust commands ``F``: ``rotors``);
+:class:`ActionArmLaw` does the same for the joint torques. The base laws are the
+classes above, unchanged: there is no second copy of any controller.
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ import math
 import numpy as np
 
 from controllers.base import KernelController
+from uam_pin.jit import njit
 from uam_pin.types import (
     CMD_TAU,
     CMD_U,
@@ -34,7 +42,11 @@ from uam_pin.types import (
     truth_from_row,
 )
 
-__all__ = ["KernelLaw", "PythonLaw", "vehicle_law", "PythonArmLaw", "KernelArmLaw", "arm_law"]
+__all__ = ["KernelLaw", "PythonLaw", "vehicle_law", "PythonArmLaw", "KernelArmLaw", "arm_law",
+           "ActionLaw", "ActionArmLaw", "ACTION_MODES", "add_action_rows"]
+#: How :class:`ActionLaw` makes the commands: the action alone (collective thrust and
+#: body torques), a base law's commands plus the action, or rotor thrusts (the mixer).
+ACTION_MODES = ("wrench", "residual", "rotor")
 
 
 def _x0_rows(controllers) -> np.ndarray:
@@ -64,6 +76,19 @@ class PythonLaw:
 
     def x0(self) -> np.ndarray:
         return _x0_rows(self.controllers)
+
+    def x0_row(self, k: int) -> np.ndarray:
+        """Vehicle k's initial controller state."""
+        return np.asarray(self.controllers[k].x0(), dtype=float)
+
+    def set_controller(self, k: int, controller) -> None:
+        """Vehicle k is flown by ``controller`` from now on (same kind and state size)."""
+        if np.shape(controller.x0()) != np.shape(self.controllers[k].x0()):
+            raise ValueError("a controller of a running batch keeps its state size")
+        self.controllers[k] = controller
+        self._needs[k] = bool(getattr(controller, "needs_truth", False))
+        self.needs_truth = any(self._needs)
+        self._has_lyapunov[k] = True
 
     def call(self, XC, Y, REF, TR, CMD, XCD, active) -> tuple:
         """(fn, args) with ``fn(t, *args)`` = ``evaluate(t, XC, Y, ...)``: the hot call,
@@ -144,6 +169,19 @@ class KernelLaw(PythonLaw):
         self.P = np.ascontiguousarray(np.stack([c.params() for c in self.controllers]))
         #: vehicles whose parameter row changes with time (``params_at``)
         self.varying = [k for k, c in enumerate(self.controllers) if c.time_varying_params]
+        self._p_t = math.nan
+
+    def set_controller(self, k: int, controller) -> None:
+        """Vehicle k is flown by ``controller`` (same ``batch_key()``): its parameter row
+        (gains, options) is rewritten in place, so bound calls stay valid."""
+        if not _compiled(controller) or controller.batch_key() != self.controllers[k].batch_key():
+            raise ValueError("a kernel law's controller is replaced by one of the same kind")
+        super().set_controller(k, controller)
+        self.P[k] = controller.params()
+        if controller.time_varying_params and k not in self.varying:
+            self.varying.append(k)
+        elif not controller.time_varying_params and k in self.varying:
+            self.varying.remove(k)
         self._p_t = math.nan
 
     def refresh(self, t: float) -> None:
@@ -234,9 +272,13 @@ class PythonArmLaw:
         self.n_arm = int(n_arm)
         self.iq, self.iv = nq_base, nv_base
 
+    def x0_row(self, k: int) -> np.ndarray:
+        """Arm k's initial controller state."""
+        c = self.controllers[k]
+        return np.zeros(0) if c is None else np.asarray(c.x0(), float)
+
     def x0(self) -> np.ndarray:
-        rows = [np.zeros(0) if c is None else np.asarray(c.x0(), float)
-                for c in self.controllers]  # fmt: skip
+        rows = [self.x0_row(k) for k in range(len(self.controllers))]
         if len({r.shape for r in rows}) != 1:
             raise ValueError("arm controllers of one batch must have one state size")
         return np.ascontiguousarray(np.stack(rows))
@@ -312,3 +354,126 @@ def arm_law(controllers, n_arm: int):
         if len({(type(c), len(c.params())) for c in controllers}) == 1:
             return KernelArmLaw(controllers, n_arm)
     return PythonArmLaw(controllers, n_arm)
+
+
+# ------------------------------------------------------------------ action inputs
+@njit(cache=True)
+def add_action_rows(add, ACT, OUT, active):
+    """OUT[k] = ACT[k] (``add`` False) or OUT[k] + ACT[k] (``add``: a residual on what a
+    base law wrote) for every active row."""
+    for k in range(OUT.shape[0]):
+        if active[k]:
+            for i in range(OUT.shape[1]):
+                OUT[k, i] = OUT[k, i] + ACT[k, i] if add else ACT[k, i]
+
+
+class ActionLaw:
+    """Vehicle commands from an action array (module docstring).
+
+    Args:
+        K: vehicles.
+        mode: one of :data:`ACTION_MODES`: ``"wrench"`` CMD = ACT, ``"residual"``
+            CMD = the base law's CMD + ACT (its state, projections, estimates and
+            Lyapunov function are the base law's), ``"rotor"``: the commands are the
+            rotor thrusts ``F`` (K, n_rot) [N], realized by the mixer
+            (``MixerRows.mix_rotors``), which writes CMD = B F.
+        base: the base vehicle law (:func:`vehicle_law`), for ``"residual"`` only.
+        n_rot: rotors per vehicle (``"rotor"``).
+
+    Attributes:
+        ACT: (K, CMD_SIZE) the action [u [N], tau_frd [N m]] (``"wrench"``,
+            ``"residual"``); rotors: (K, n_rot) rotor thrust commands, or None.
+    """
+
+    def __init__(self, K: int, mode: str, base=None, n_rot: int = 0):
+        if mode not in ACTION_MODES:
+            raise ValueError(f"action mode {mode!r}: choose one of {ACTION_MODES}")
+        if (mode == "residual") != (base is not None):
+            raise ValueError("a base law goes with the residual mode, and only with it")
+        self.K, self.mode, self.base = int(K), mode, base
+        self.ACT = np.zeros((self.K, 4))
+        self.rotors = np.zeros((self.K, int(n_rot))) if mode == "rotor" else None
+        self.needs_truth = bool(base is not None and base.needs_truth)
+
+    @property
+    def controllers(self) -> list:
+        return self.base.controllers if self.base is not None else [None] * self.K
+
+    def x0(self) -> np.ndarray:
+        return self.base.x0() if self.base is not None else np.zeros((self.K, 0))
+
+    def x0_row(self, k: int) -> np.ndarray:
+        return self.base.x0_row(k) if self.base is not None else np.zeros(0)
+
+    def set_controller(self, k: int, controller) -> None:
+        self.base.set_controller(k, controller)
+
+    def call(self, XC, Y, REF, TR, CMD, XCD, active) -> tuple:
+        if self.mode == "rotor":
+            return _nothing, ()
+        if self.base is None:
+            return _actions, (self.ACT, CMD, active)
+        fn, args = self.base.call(XC, Y, REF, TR, CMD, XCD, active)
+        return _residual, (fn, args, self.ACT, CMD, active)
+
+    def project(self, t, XC, active) -> None:
+        if self.base is not None:
+            self.base.project(t, XC, active)
+
+    def project_call(self, XC, active):
+        return None if self.base is None else self.base.project_call(XC, active)
+
+    def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
+        if self.base is not None:
+            self.base.lyapunov(t, XC, Y, REF, TR, OUT, active)
+        else:
+            OUT[active] = math.nan
+
+    def estimates(self, k: int, xc_hist: np.ndarray) -> dict[str, np.ndarray]:
+        return {} if self.base is None else self.base.estimates(k, xc_hist)
+
+
+class ActionArmLaw:
+    """Arm joint torques from an action array: TARM = ACT (no base law) or the base
+    arm law's torques + ACT (a residual on the joint PID).
+
+    Attributes:
+        ACT: (K, n_arm) joint torques [N m].
+    """
+
+    def __init__(self, K: int, n_arm: int, base=None):
+        self.K, self.n_arm, self.base = int(K), int(n_arm), base
+        self.ACT = np.zeros((self.K, self.n_arm))
+        self.controllers = base.controllers if base is not None else [None] * self.K
+
+    def x0(self) -> np.ndarray:
+        return self.base.x0() if self.base is not None else np.zeros((self.K, 0))
+
+    def x0_row(self, k: int) -> np.ndarray:
+        return self.base.x0_row(k) if self.base is not None else np.zeros(0)
+
+    def call(self, XA, Q, V, AREF, TARM, XAD, active) -> tuple:
+        if self.base is None:
+            return _actions, (self.ACT, TARM, active)
+        fn, args = self.base.call(XA, Q, V, AREF, TARM, XAD, active)
+        return _residual, (fn, args, self.ACT, TARM, active)
+
+    def project(self, t, XA, active) -> None:
+        if self.base is not None:
+            self.base.project(t, XA, active)
+
+    def project_call(self, XA, active):
+        return None if self.base is None else self.base.project_call(XA, active)
+
+
+def _nothing(t) -> None:
+    """The rotor mode's vehicle law: the mixer writes the commands."""
+
+
+def _actions(t, ACT, OUT, active) -> None:
+    add_action_rows(False, ACT, OUT, active)
+
+
+def _residual(t, fn, args, ACT, OUT, active) -> None:
+    fn(t, *args)
+    add_action_rows(True, ACT, OUT, active)

@@ -2,14 +2,21 @@
 
 Each is a small object that fills batch rows (one row a vehicle) at a time t:
 
-- :class:`ReferenceRows` ``fill(t, REF, active)``: vehicle references (``REF_*``);
-- :class:`ArmReferenceRows` ``fill(t, AREF, active)``: arm references
+- :class:`ReferenceRows` ``fill(t, REF, active, times)``: vehicle references (``REF_*``);
+- :class:`ArmReferenceRows` ``fill(t, AREF, active, times)``: arm references
   ``[alpha_d, alpha_d_dot, alpha_d_ddot]`` (3 n_arm);
 - :class:`MixerRows` ``mix(CMD, REAL, ROT, dt, active, lag)``: commanded (u, tau_frd)
   to the realized (u, tau_frd) of the rotors (eq. 2.7, saturation, motor lag) and the
-  rotor thrusts;
+  rotor thrusts; ``mix_rotors(F, CMD, ...)`` the same from rotor thrust commands
+  (rotor-level inputs, the ``rotor`` action mode of ``sim.gym``);
 - :class:`DisturbanceRows` ``fill(t, WEXT, active)``: the external wrench
   ``[f_ext_ned, tau_ext_frd]`` of eq. 2.5.
+
+``times`` (optional, (K,)) replaces t for each vehicle: the episode time of a vehicle
+that restarted inside a running batch (``sim.plants.uam.UamClosedLoop.restart``, a
+learning environment's reset; such a batch has constant disturbances). Rows are cached
+by t until ``invalidate()``; a vehicle's provider is replaced with ``set(k, ...)`` and
+its state with ``reset(k)``.
 
 Today they adapt the per-vehicle objects of ``sim`` (``Figure8``, ``Hover``,
 ``PickAndPlaceReference``, the arm references, ``Mixer``, ``MotorLag``,
@@ -39,13 +46,18 @@ class ReferenceRows:
         self.references = list(references)
         self._t = math.nan
 
-    def fill(self, t: float, REF: np.ndarray, active: np.ndarray) -> None:
+    def fill(self, t: float, REF: np.ndarray, active: np.ndarray, times=None) -> None:
         if t == self._t:
             return
         for k, ref in enumerate(self.references):
             if active[k]:
-                reference_row(ref(t), REF[k])
+                reference_row(ref(t if times is None else float(times[k])), REF[k])
         self._t = t
+
+    def set(self, k: int, reference) -> None:
+        """Vehicle k follows ``reference`` from now on."""
+        self.references[k] = reference
+        self._t = math.nan
 
     def invalidate(self) -> None:
         """Forget the cached time (the rows were written by someone else)."""
@@ -62,13 +74,13 @@ class ArmReferenceRows:
         self.any = any(r is not None for r in self.references)
         self._t = math.nan
 
-    def fill(self, t: float, AREF: np.ndarray, active: np.ndarray) -> None:
+    def fill(self, t: float, AREF: np.ndarray, active: np.ndarray, times=None) -> None:
         if t == self._t or not self.any:
             return
         n = self.n_arm
         for k, ref in enumerate(self.references):
             if active[k] and ref is not None:
-                a, ad, add = ref(t)
+                a, ad, add = ref(t if times is None else float(times[k]))
                 AREF[k, 0:n] = a
                 AREF[k, n : 2 * n] = ad
                 AREF[k, 2 * n : 3 * n] = add
@@ -103,24 +115,41 @@ class MixerRows:
 
         With ``lag``, the motor lag of each vehicle steps by ``dt`` (the control period).
         """
-        n = self.n_rot
         for k, mixer in enumerate(self.mixers):
-            if not active[k]:
-                continue
-            alloc = mixer.allocate(float(CMD[k, 0]), np.asarray(CMD[k, 1:4], dtype=float))
-            tc = self.time_constants[k]
-            if lag and tc > 0.0:
-                if self._lags[k] is None:
-                    self._lags[k] = MotorLag(n, tc, alloc.f)
-                f = self._lags[k].step(alloc.f, dt)
-                u, tau = mixer.wrench(f)
-            else:
-                f, u, tau = alloc.f, alloc.u, alloc.tau_frd
-            REAL[k, 0] = u
-            REAL[k, 1:4] = tau
-            ROT[k, 0:n] = f
-            ROT[k, n : 2 * n] = alloc.f_cmd
-            ROT[k, 2 * n] = 1.0 if alloc.saturated else 0.0
+            if active[k]:
+                alloc = mixer.allocate(float(CMD[k, 0]), np.asarray(CMD[k, 1:4], dtype=float))
+                self._realize(k, alloc, REAL, ROT, dt, lag)
+
+    def mix_rotors(self, F, CMD, REAL, ROT, dt: float, active, lag: bool = True) -> None:
+        """Rotor thrust commands F (K, n_rot) [N] instead of an allocation
+        (``Mixer.realize``: each clamped to [f_min, f_max]); CMD receives the wrench
+        ``B F`` they ask for, REAL and ROT as :meth:`mix`."""
+        for k, mixer in enumerate(self.mixers):
+            if active[k]:
+                alloc = mixer.realize(np.asarray(F[k], dtype=float))
+                CMD[k, 0], CMD[k, 1:4] = mixer.wrench(alloc.f_cmd)
+                self._realize(k, alloc, REAL, ROT, dt, lag)
+
+    def _realize(self, k, alloc, REAL, ROT, dt: float, lag: bool) -> None:
+        """Vehicle k's motor lag and its rows: realized [u, tau_frd], f, f_cmd, saturated."""
+        n, mixer = self.n_rot, self.mixers[k]
+        tc = self.time_constants[k]
+        if lag and tc > 0.0:
+            if self._lags[k] is None:
+                self._lags[k] = MotorLag(n, tc, alloc.f)
+            f = self._lags[k].step(alloc.f, dt)
+            u, tau = mixer.wrench(f)
+        else:
+            f, u, tau = alloc.f, alloc.u, alloc.tau_frd
+        REAL[k, 0] = u
+        REAL[k, 1:4] = tau
+        ROT[k, 0:n] = f
+        ROT[k, n : 2 * n] = alloc.f_cmd
+        ROT[k, 2 * n] = 1.0 if alloc.saturated else 0.0
+
+    def reset(self, k: int) -> None:
+        """Vehicle k's motors start over (the lag starts at its next allocation)."""
+        self._lags[k] = None
 
 
 class DisturbanceRows:
@@ -146,13 +175,8 @@ class DisturbanceRows:
 
     def fill(self, t: float, WEXT: np.ndarray, active) -> None:
         if not self._written:
-            for k, d in enumerate(self.disturbances):
-                if d is None:
-                    WEXT[k] = 0.0
-                elif not self.varying[k]:
-                    f, tau = d.wrench(0.0, self.masses[k])
-                    WEXT[k, 0:3] = f
-                    WEXT[k, 3:6] = tau
+            for k in range(len(self.disturbances)):
+                self._constant(k, WEXT)
             self._written = True
         if not self.any_varying or t == self._t:
             return
@@ -162,3 +186,21 @@ class DisturbanceRows:
                 WEXT[k, 0:3] = f
                 WEXT[k, 3:6] = tau
         self._t = t
+
+    def _constant(self, k: int, WEXT: np.ndarray) -> None:
+        d = self.disturbances[k]
+        if d is None:
+            WEXT[k] = 0.0
+        elif not self.varying[k]:
+            f, tau = d.wrench(0.0, self.masses[k])
+            WEXT[k, 0:3] = f
+            WEXT[k, 3:6] = tau
+
+    def set(self, k: int, disturbance, WEXT: np.ndarray) -> None:
+        """Vehicle k feels ``disturbance`` (or None) from now on; its constant row is
+        written into WEXT at once."""
+        self.disturbances[k] = disturbance
+        self.varying[k] = disturbance is not None and disturbance.d_f_accel is not None
+        self.any_varying = any(self.varying)
+        self._t = math.nan
+        self._constant(k, WEXT)

@@ -76,6 +76,11 @@ class Recorder:
             self.n_rec[active] = self.i + 1
         self.i += 1
 
+    def restart(self) -> None:
+        """Record from sample 0 again (a learning environment's new episode)."""
+        self.i = 0
+        self.n_rec[:] = 0
+
     def column(self, k: int, name: str) -> np.ndarray:
         """Vehicle k's recorded samples of field ``name`` (a view), (n, size)."""
         a, b = self.slices[name]

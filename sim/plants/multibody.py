@@ -448,9 +448,11 @@ class MultibodyPlant:
         self._refresh_members()
 
     def detach(self, k: int) -> None:
-        """Vehicle k releases its payload."""
-        self.group_of[k] = self._group(k, None)
-        self._refresh_members()
+        """Vehicle k releases its payload (nothing to do if it holds none)."""
+        g = self._group(k, None)
+        if g is not self.group_of[k]:
+            self.group_of[k] = g
+            self._refresh_members()
 
     # ---------------------------------------------------------------- kinematics
     def frame_placement(self, k: int, q, frame_id: int) -> pin.SE3:

@@ -29,13 +29,15 @@ multiple of dt, like ``ctrl_every``), before the law that reads them.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
 import pinocchio as pin
 
 from sim.core.integrators import rk4_prepare, stage_h, z_euler, z_finish, z_prepare
-from sim.core.laws import arm_law, vehicle_law
+from sim.core.laws import arm_law as arm_law_of
+from sim.core.laws import vehicle_law
 from sim.core.loop import Timing, run_loop
 from sim.core.providers import ArmReferenceRows, DisturbanceRows, MixerRows, ReferenceRows
 from sim.core.recorder import Field, Recorder
@@ -54,6 +56,7 @@ from sim.plants.multibody import (
     stage_kernel,
     tau_row,
 )
+from uam_pin.errors import InputError
 from uam_pin.frames import state_rows_from_pin
 from uam_pin.jit import njit
 from uam_pin.model import MASS_ROW_SIZE
@@ -248,7 +251,8 @@ class UamClosedLoop:
     """
 
     def __init__(self, cases: list[UamCase], timing, *, mode="sampled", integrator="rk4",
-                 control_dt=None, record_truth=True, n_threads=1):  # fmt: skip
+                 control_dt=None, record_truth=True, n_threads=1, law=None,
+                 arm_law=None):  # fmt: skip
         self.cases = cases
         self.K = K = len(cases)
         self.timing = timing
@@ -262,9 +266,10 @@ class UamClosedLoop:
                         for c in cases]  # fmt: skip
         self.plant = p = MultibodyPlant([c.uam for c in cases], mass_factors, n_threads)
         nq, nv, n_arm = p.nq, p.nv, p.n_arm
-        self.law = vehicle_law([c.controller for c in cases])
+        self.law = law if law is not None else vehicle_law([c.controller for c in cases])
         self.needs_truth = self.law.needs_truth
-        self.arm = arm_law([c.arm_controller if n_arm else None for c in cases], n_arm)
+        self.arm = arm_law if arm_law is not None else arm_law_of(
+            [c.arm_controller if n_arm else None for c in cases], n_arm)
         self.refs = ReferenceRows([c.reference for c in cases])
         self.arefs = ArmReferenceRows([c.arm_reference for c in cases], n_arm)
         self.mixer = MixerRows([c.mixer for c in cases], [c.motor_time_constant for c in cases])
@@ -362,6 +367,12 @@ class UamClosedLoop:
                                          self.arm.project_call(self.XA, self.active)) if c]
         self.has_events = bool(self._schedule)
         self.dist.fill(0.0, self.WEXT, self.active)  # the constant wrenches, once
+        #: rotor thrust commands (K, n_rot) [N] that replace the allocation, or None
+        self._rotors = getattr(self.law, "rotors", None)
+        #: the step at which each vehicle's episode began (``restart``); None: all at 0
+        self.EPOCH: np.ndarray | None = None
+        self._clock = z(K)
+        self._every = np.ones(K, dtype=np.bool_)
 
     # ---------------------------------------------------------------- pieces
     def _accel(self, t, Q, V) -> None:
@@ -380,10 +391,31 @@ class UamClosedLoop:
         self.dist.fill(t, self.WEXT, self.active)
         self.plant.truth(self.Q, self.V, A, self.WEXT, TR, self.MASS, self.RNEA, self.active)
 
+    def _times(self, t: float):
+        """Each vehicle's episode time at the loop's t = k dt, (k - EPOCH) dt (the bits of
+        a fresh run's k' dt), or None while no vehicle restarted."""
+        if self.EPOCH is None:
+            return None
+        np.multiply(int(round(t / self.dt)) - self.EPOCH, self.dt, out=self._clock)
+        return self._clock
+
     def _observe(self, t, Q, V) -> None:
         state_rows_from_pin(Q, V, self.Y, self.active)
-        self.refs.fill(t, self.REF, self.active)
-        self.arefs.fill(t, self.AREF, self.active)
+        times = self._times(t)
+        self.refs.fill(t, self.REF, self.active, times)
+        self.arefs.fill(t, self.AREF, self.active, times)
+
+    def observe(self, t: float) -> None:
+        """Y, REF and AREF of every vehicle's present state (Q, V) at t, running or frozen
+        (what a learning environment observes between two ``Stepper.advance``)."""
+        every = self._every
+        state_rows_from_pin(self.Q, self.V, self.Y, every)
+        times = self._times(t)
+        self.refs.invalidate()
+        self.arefs.invalidate()
+        self.refs.fill(t, self.REF, every, times)
+        self.arefs.fill(t, self.AREF, every, times)
+        self._y_t = t
 
     def _laws(self, t, Q, V, XC, XA, TR, lag: bool) -> None:
         """Vehicle law, arm law and mixer at (t, Q, V, XC, XA); Y, REF, AREF at t."""
@@ -397,7 +429,11 @@ class UamClosedLoop:
         fv, av, fa, aa = calls
         fv(t, *av)
         fa(t, *aa)
-        self.mixer.mix(self.CMD, self.REAL, self.ROT, self.control_dt, self.active, lag)
+        if self._rotors is None:
+            self.mixer.mix(self.CMD, self.REAL, self.ROT, self.control_dt, self.active, lag)
+        else:
+            self.mixer.mix_rotors(self._rotors, self.CMD, self.REAL, self.ROT, self.control_dt,
+                                  self.active, lag)  # fmt: skip
 
     # ---------------------------------------------------------------- the loop's calls
     def events(self, k: int, t: float) -> None:
@@ -408,19 +444,21 @@ class UamClosedLoop:
         for j, kind in todo:
             if not self.active[j]:
                 continue
+            tj = t if self.EPOCH is None else (k - int(self.EPOCH[j])) * self.dt  # its clock
             if kind == "grasp" and not self.held[j]:
-                self.grasp(j, t)
+                self.grasp(j, tj)
             elif kind == "release" and self.held[j]:
-                self.release(j, t)
+                self.release(j, tj)
         self._y_t, self._stage1 = math.nan, False
 
     def control(self, t: float, update: bool) -> None:
         """Measure, evaluate the laws and the mixer; sampled: step XC, XA by Euler."""
         active = self.active
         state_rows_from_pin(self.Q, self.V, self.Y, active)
-        self.refs.fill(t, self.REF, active)
+        times = self._times(t)
+        self.refs.fill(t, self.REF, active, times)
         if self.arefs.any:
-            self.arefs.fill(t, self.AREF, active)
+            self.arefs.fill(t, self.AREF, active, times)
         self._y_t = t
         TR = self.TR_last
         if self.needs_truth:
@@ -443,8 +481,11 @@ class UamClosedLoop:
                 fn(t, *args)
 
     def record(self, t: float) -> None:
-        """One recorded sample of every active vehicle (with a(t) and the truth)."""
+        """One recorded sample of every active vehicle (with a(t) and the truth); nothing
+        once the recording is full (a restarted vehicle's episode that runs longer)."""
         active = self.active
+        if self.recorder.i >= self.recorder.n_out:
+            return
         if self._y_t != t:
             self._observe(t, self.Q, self.V)
             self._y_t = t
@@ -538,6 +579,77 @@ class UamClosedLoop:
 
     def live_extras(self) -> dict:
         return {"thrust": float(self.IN[0, IN_CMD])}
+
+    # ---------------------------------------------------------------- restart
+    def restart(self, j: int, k: int, q0, v0, *, controller=None, disturbance=None,
+                payload=None, held_mass=None) -> None:  # fmt: skip
+        """Vehicle j starts a new episode at step k of the running batch (a learning
+        environment's reset; ``sim.core.loop.Stepper.restart`` revives it in the loop).
+
+        From then on its references, arm references and payload events run on its own
+        clock, (k' - k) dt at step k' (``_times``), so the episode is bitwise a fresh run
+        of that vehicle. Its state is (q0, v0), its controller state the controller's
+        ``x0()``, its arm controller's too, its motors start over and any held mass is
+        let go.
+
+        Args:
+            controller: a new vehicle controller of the same kind (other gains, initial
+                estimates), or None to keep the present one.
+            disturbance: a constant ``sim.core.disturbances.Disturbance`` (or None: keep).
+            payload: new ``PayloadEvents`` for a vehicle that has a payload (another
+                cube mass), or None to keep.
+            held_mass: (mass [kg], inertia about its centre (3, 3) [kg m^2], centre (3,)
+                [m] in the end-effector frame) held from the start, or None.
+
+        Raises:
+            InputError: continuous mode, a time-varying disturbance or model (their
+                time is the batch's, not the vehicle's), or a payload on a vehicle that
+                has none.
+        """
+        c = self.cases[j]
+        if self.continuous:
+            raise InputError("restart: a vehicle restarts in sampled mode only")
+        if disturbance is not None:
+            self.dist.set(j, disturbance, self.WEXT)
+        if self.dist.varying[j] or self.plant.mass_factors[j] is not None:
+            raise InputError("restart: the vehicle's disturbance varies with time; a "
+                             "restarted vehicle takes constant disturbances")  # fmt: skip
+        if payload is not None:
+            if c.payload is None:
+                raise InputError("restart: payload given for a vehicle without one")
+            c.payload = payload
+        if self.EPOCH is None:
+            self.EPOCH = np.zeros(self.K, dtype=np.int64)
+        self.EPOCH[j] = k
+        self.Q[j], self.V[j] = q0, v0
+        if controller is not None:
+            self.law.set_controller(j, controller)
+        self.XC[j] = self.law.x0_row(j)
+        self.XA[j] = self.arm.x0_row(j)
+        self.mixer.reset(j)
+        self.plant.detach(j)
+        self.held[j] = False
+        mass = self._mass0[j]
+        if held_mass is not None and self._ee[j] is not None:
+            m, inertia, com = held_mass
+            self.plant.attach(j, float(m), inertia, com, self._ee[j])
+            mass += float(m)
+        self.dist.set_mass(j, mass)
+        if c.payload is not None:
+            self._rest[j] = np.array(c.payload.start_pose_world, float)
+            self._schedule = {ks: [e for e in todo if e[0] != j]
+                              for ks, todo in self._schedule.items()}  # fmt: skip
+            for kind, te in (("grasp", c.payload.grasp_time), ("release", c.payload.release_time)):
+                ks = _event_step(float(te), self.dt, sys.maxsize)
+                if ks is not None:
+                    self._schedule.setdefault(k + ks, []).append((j, kind))
+        self._events[j] = []
+        self.TR_last[j] = np.nan
+        self.has_last[j] = False
+        self.CODE[j] = 0
+        self.refs.invalidate()
+        self.arefs.invalidate()
+        self._y_t, self._stage1, self._tau1 = math.nan, False, False
 
     # ---------------------------------------------------------------- payload, kinematics
     def _held_pose(self, j: int, oMf) -> np.ndarray:

@@ -24,7 +24,7 @@ from uam_pin import UAM
 from uam_pin.errors import ConfigError
 from uam_pin.frames import T_FLIP, W_of_eta, from_thesis
 
-__all__ = ["Setup", "build", "timing_of"]
+__all__ = ["Setup", "build", "timing_of", "initial_state"]
 
 
 @dataclass
@@ -69,6 +69,17 @@ def timing_of(cfg: RunConfig) -> Timing:
         ctrl_every=max(1, int(round(float(cfg["control_dt"]) / dt))),
         out_every=max(1, int(round(1.0 / (float(cfg["output_rate"]) * dt)))),
     )
+
+
+def initial_state(p_ned, v_ned, eta, omega_frd, alpha, alpha_dot) -> tuple[np.ndarray, np.ndarray]:
+    """Pinocchio's (q, v) of a thesis initial state: position [m] and velocity [m/s] in
+    NED, ZYX angles eta [rad], body rate omega [rad/s] in FRD (eta_dot = W(eta)^-1 omega,
+    eq. 2.4), arm angles [rad] and rates [rad/s]."""
+    x0 = np.concatenate([p_ned, eta, alpha])
+    eta_dot0 = np.linalg.solve(W_of_eta(np.asarray(eta, float)), np.asarray(omega_frd, float))
+    xdot0 = np.concatenate([v_ned, eta_dot0, alpha_dot])
+    q0, v0 = from_thesis(x0, xdot0)
+    return np.asarray(q0, float), np.asarray(v0, float)
 
 
 def _reference(cfg: RunConfig, uam):
@@ -178,10 +189,8 @@ def build(cfg: RunConfig) -> Setup:
     else:
         alpha0 = np.zeros(0)
     alpha_dot0 = np.asarray(aref(0.0)[1], float) if aref is not None else np.zeros(0)
-    x0 = np.concatenate([init["p_ned"], init["eta"], alpha0])
-    eta_dot0 = np.linalg.solve(W_of_eta(np.asarray(init["eta"])), np.asarray(init["omega_frd"]))
-    xdot0 = np.concatenate([init["v_ned"], eta_dot0, alpha_dot0])
-    q0, v0 = from_thesis(x0, xdot0)
+    q0, v0 = initial_state(init["p_ned"], init["v_ned"], init["eta"], init["omega_frd"], alpha0,
+                           alpha_dot0)  # fmt: skip
     case = UamCase(
         uam=uam, controller=controller, reference=reference, mixer=Mixer(uam.rotors),
         q0=np.asarray(q0, float), v0=np.asarray(v0, float), arm_controller=arm_ctrl,
