@@ -15,8 +15,8 @@ Each is a small object that fills batch rows (one row a vehicle) at a time t:
 ``times`` (optional, (K,)) replaces t for each vehicle: the episode time of a vehicle
 that restarted inside a running batch (``sim.plants.uam.UamClosedLoop.restart``, a
 learning environment's reset; such a batch has constant disturbances). Rows are cached
-by t until ``invalidate()``; a vehicle's provider is replaced with ``set(k, ...)`` and
-its state with ``reset(k)``.
+by t until ``invalidate()``; a vehicle's disturbance is replaced with ``set(k, ...)`` and
+its motor state with ``MixerRows.reset(k)``.
 
 Today they adapt the per-vehicle objects of ``sim`` (``Figure8``, ``Hover``,
 ``PickAndPlaceReference``, the arm references, ``Mixer``, ``MotorLag``,
@@ -53,11 +53,6 @@ class ReferenceRows:
             if active[k]:
                 reference_row(ref(t if times is None else float(times[k])), REF[k])
         self._t = t
-
-    def set(self, k: int, reference) -> None:
-        """Vehicle k follows ``reference`` from now on."""
-        self.references[k] = reference
-        self._t = math.nan
 
     def invalidate(self) -> None:
         """Forget the cached time (the rows were written by someone else)."""

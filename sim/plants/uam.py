@@ -411,9 +411,7 @@ class UamClosedLoop:
         every = self._every
         state_rows_from_pin(self.Q, self.V, self.Y, every)
         times = self._times(t)
-        self.refs.invalidate()
-        self.arefs.invalidate()
-        self.refs.fill(t, self.REF, every, times)
+        self.refs.fill(t, self.REF, every, times)  # the control step at t reuses these rows
         self.arefs.fill(t, self.AREF, every, times)
         self._y_t = t
 

@@ -21,7 +21,16 @@ What it measures, each several times (median / min / max):
 
 For the default UAM (thesis quadrotor + 2-DOF arm, 8 DOF) and the so101 6-DOF arm
 on the same vehicle (12 DOF), for every registered controller (an unavailable one
-is skipped with a note). The result goes to ``bench.json``.
+is skipped with a note).
+
+- ``gym``: the learning environment's vector env (``sim.gym``), ``uam-pin/Figure8-v0``
+  with N = 256 sub-envs as one batch, 10 physics steps of 1 ms per env-step (100 Hz),
+  semi-implicit Euler, zero actions (autoresets included): ``env_steps_per_s`` = N x
+  env-steps / CPU time of the process (one core: numba and a 1-thread ABA pool), and
+  ``vehicle_step_us`` = CPU time / (N x env-steps x substeps). ``others`` has the same
+  for RK4 and the other action modes.
+
+The result goes to ``bench.json``.
 """
 
 from __future__ import annotations
@@ -38,16 +47,19 @@ import time
 import timeit
 from pathlib import Path
 
+import gymnasium
 import numpy as np
 import pinocchio as pin
 
 from controllers import CONTROLLERS, controller_class
 from sim.app.run import resolve_config
+from sim.gym import register_envs
 from sim.io.run_folder import write_atomic
 from sim.scenarios.build import build
 from uam_pin.errors import ConfigError
 
-__all__ = ["run_bench", "measure_startup", "machine_info", "stats", "markdown_table", "write_bench"]
+__all__ = ["run_bench", "measure_startup", "machine_info", "stats", "markdown_table", "write_bench",
+           "gym_throughput", "GYM_ENV"]  # fmt: skip
 
 #: (label, arm) pairs: the default 8-DOF UAM and a 6-DOF arm on the same vehicle.
 ARMS = (("thesis-8dof", "thesis"), ("so101-12dof", "so101"))
@@ -58,6 +70,10 @@ NOT_STATE_FEEDBACK = {
     "not this scenario",
 }
 STARTUP_ARGS = ("run", "hover", "--duration", "1", "--no-plots", "--no-replay", "--quiet")
+#: The environment of the ``gym`` entry, its batch and its env-step.
+GYM_ENV, GYM_NUM_ENVS, GYM_SUBSTEPS = "uam-pin/Figure8-v0", 256, 10
+#: (integrator, action mode) of the ``gym`` entry's ``others``.
+GYM_OTHERS = (("rk4", "wrench"), ("euler", "residual"), ("euler", "rotor"))
 
 
 def stats(values) -> dict:
@@ -155,9 +171,11 @@ def run_bench(
     arms=ARMS,
     integrators=("rk4", "euler"),
     startup: bool = True,
+    gym: bool = True,
     echo=print,
 ) -> dict:
-    """All closed-loop measurements (and start-up unless ``startup=False``) as a dict."""
+    """All closed-loop measurements (and start-up unless ``startup=False``, the vector
+    env unless ``gym=False``) as a dict."""
     steps = 200 if quick else 2000
     repeat = 3 if quick else 5
     aba_number = 2000 if quick else 20000
@@ -212,6 +230,13 @@ def run_bench(
                 }
                 out["closed_loop"].append(row)
                 echo(_row_line(row))
+    if gym:
+        kw = {"steps": 20, "repeat": 2} if quick else {}
+        out["gym"] = gym_throughput(**kw)
+        out["gym"]["others"] = [gym_throughput(integrator=i, action_mode=m, **kw)
+                                for i, m in GYM_OTHERS]  # fmt: skip
+        for row in (out["gym"], *out["gym"]["others"]):
+            echo(_gym_line(row))
     if startup:
         out["startup"] = measure_startup(repeat=2 if quick else 3, cold=True)
         for key in ("warm_s", "cold_s"):
@@ -221,6 +246,36 @@ def run_bench(
                     f"(uam {' '.join(STARTUP_ARGS)})"
                 )
     return out
+
+
+def gym_throughput(env_id: str = GYM_ENV, *, num_envs: int = GYM_NUM_ENVS,
+                   substeps: int = GYM_SUBSTEPS, integrator: str = "euler",
+                   action_mode: str = "wrench", steps: int = 200,
+                   repeat: int = 5) -> dict:  # fmt: skip
+    """Env-steps per CPU second of the vector env (module docstring), ``repeat`` times
+    ``steps`` env-steps after a warm-up of 20."""
+    register_envs()
+    envs = gymnasium.make_vec(env_id, num_envs=num_envs, vectorization_mode="vector_entry_point",
+                              substeps=substeps, integrator=integrator, action_mode=action_mode,
+                              n_threads=1)  # fmt: skip
+    envs.reset(seed=0)
+    zero = np.zeros(envs.action_space.shape, np.float32)
+    for _ in range(20):
+        envs.step(zero)
+    rates, us, ended = [], [], 0
+    for _ in range(repeat):
+        cpu0 = time.process_time()
+        for _ in range(steps):
+            _, _, terminated, truncated, _ = envs.step(zero)
+            ended += int(terminated.sum() + truncated.sum())
+        cpu = time.process_time() - cpu0
+        rates.append(num_envs * steps / cpu)
+        us.append(cpu / (num_envs * steps * substeps) * 1e6)
+    envs.close()
+    return {"env_id": env_id, "num_envs": num_envs, "substeps": substeps,
+            "integrator": integrator, "action_mode": action_mode,
+            "env_steps_per_s": stats(rates), "vehicle_step_us": stats(us),
+            "episodes_ended": ended, "env_steps_timed": num_envs * steps * repeat}  # fmt: skip
 
 
 def measure_startup(repeat: int = 3, cold: bool = True) -> dict:
@@ -276,6 +331,14 @@ def measure_startup(repeat: int = 3, cold: bool = True) -> dict:
 
 def _fmt(s: dict, spec: str) -> str:
     return f"{s['median']:{spec}} [{s['min']:{spec}}, {s['max']:{spec}}]"
+
+
+def _gym_line(row: dict) -> str:
+    return (
+        f"gym {row['env_id']} N={row['num_envs']} {row['integrator']:<5s} "
+        f"{row['action_mode']:<8s} {_fmt(row['env_steps_per_s'], '8.0f')} env-steps/s "
+        f"({row['vehicle_step_us']['median']:.2f} us per vehicle-step, CPU, one core)"
+    )
 
 
 def _row_line(row: dict) -> str:
