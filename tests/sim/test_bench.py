@@ -14,7 +14,7 @@ import pytest
 
 from controllers import CONTROLLERS
 from sim.cli.uam import main
-from sim.studies.bench import measure_startup, run_bench, stats
+from sim.studies.bench import gym_throughput, measure_startup, run_bench, stats
 
 
 def _check_stats(s: dict) -> None:
@@ -31,7 +31,7 @@ def test_stats_of_known_numbers():
 def test_quick_bench_writes_consistent_json(tmp_path, capsys):
     out = tmp_path / "bench.json"
     code = main(
-        ["bench", "--quick", "--no-startup", "--controllers", "geometric,absc-modified",
+        ["bench", "--quick", "--no-startup", "--no-gym", "--controllers", "geometric,absc-modified",
          "--out", str(out), "--markdown"]
     )  # fmt: skip
     assert code == 0
@@ -64,7 +64,7 @@ def test_quick_bench_writes_consistent_json(tmp_path, capsys):
 def test_every_registered_controller_is_measured_or_skipped():
     data = run_bench(
         quick=True, arms=(("thesis-8dof", "thesis"),), integrators=("euler",),
-        startup=False, echo=lambda *_: None,
+        startup=False, gym=False, echo=lambda *_: None,
     )  # fmt: skip
     measured = {r["controller"] for r in data["closed_loop"]}
     skipped = {s["controller"] for s in data["skipped"]}
@@ -78,3 +78,14 @@ def test_startup_measurement_runs_the_command(tmp_path):
     assert result["command"].startswith("uam run hover --duration 1")
     _check_stats(result["warm_s"])
     assert "cold_s" not in result
+
+
+def test_the_gym_entry_counts_env_steps_per_cpu_second():
+    row = gym_throughput(num_envs=4, steps=3, repeat=2, integrator="rk4")
+    assert {"env_id", "num_envs", "substeps", "env_steps_per_s"} <= set(row)
+    assert (row["env_id"], row["num_envs"], row["substeps"]) == ("uam-pin/Figure8-v0", 4, 10)
+    _check_stats(row["env_steps_per_s"])
+    _check_stats(row["vehicle_step_us"])
+    # env-steps/s x us per vehicle-step = 1e6 / substeps, repetition by repetition
+    assert row["env_steps_per_s"]["max"] * row["vehicle_step_us"]["min"] == pytest.approx(1e5)
+    assert row["env_steps_timed"] == 4 * 3 * 2
