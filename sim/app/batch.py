@@ -98,6 +98,7 @@ def run_batch(
     sink: Callable[[int, CaseResult], None] | None = None,
     progress=None,
     live=None,
+    cases: list[UamCase] | None = None,
 ) -> BatchResult:
     """Run RunConfigs as batches of lockstep vehicles (module docstring).
 
@@ -110,12 +111,13 @@ def run_batch(
         sink: optional callable(index, CaseResult) for each finished case, which is
             then not kept in the result.
         progress, live: as ``sim.core.loop.run_loop`` (for single-case runs).
+        cases: the configs' vehicles if already built (``build_case``), else built here.
 
     Raises:
         ConfigError and the other UamError subclasses for bad configs, before any run.
     """
     started = time.perf_counter()
-    cases = [build_case(cfg) for cfg in configs]
+    cases = [build_case(cfg) for cfg in configs] if cases is None else list(cases)
     groups: dict[tuple, list[int]] = {}
     for i, (cfg, case) in enumerate(zip(configs, cases, strict=True)):
         groups.setdefault(split_key(cfg, case), []).append(i)

@@ -87,7 +87,12 @@ class StateFeedbackFlight:
             bar.close()
             if view is not None and hasattr(view, "close"):
                 view.close()
-        arrays = result.arrays
+        return self.flight_of(result)
+
+    def flight_of(self, result) -> Flight:
+        """The flight of this config's vehicle once flown: alone (:meth:`fly`) or as one
+        case of a batch (``sim.app.batch.run_batch``, a ``sim.plants.uam.CaseResult``)."""
+        cfg, setup, arrays = self.cfg, self.setup, result.arrays
         return Flight(
             uam=setup.uam,
             arrays=arrays,

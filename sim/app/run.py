@@ -22,7 +22,8 @@ from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
 
-from sim.app.flights import Flight, flight_for
+from sim.app.batch import run_batch
+from sim.app.flights import Flight, StateFeedbackFlight, flight_for
 from sim.app.signals import stop_on_signals
 from sim.core.status import RunStatus
 from sim.io.run_folder import (
@@ -37,7 +38,7 @@ from sim.scenarios.config import RunConfig, load_config_file
 from sim.scenarios.registry import scenario_config
 from sim.viz.replay import write_replay_html
 
-__all__ = ["RunOutcome", "default_out_dir", "resolve_config", "execute"]
+__all__ = ["RunOutcome", "default_out_dir", "resolve_config", "execute", "execute_batch"]
 
 
 @dataclass
@@ -115,21 +116,73 @@ def execute(
         config_toml = cfg.to_toml()
         write_atomic(out_dir / "config.toml", config_toml)
         flight = flight_plan.fly(progress=progress, live=live)
-        write_npz(out_dir / "result.npz", flight.arrays)
-        summary = _summary(cfg, config_toml, flight)
-        pending = [name for name, asked in (("plots", plots), ("replay", replay)) if asked]
-        if len(flight.arrays["t"]) < 2:
-            pending = []  # nothing to draw
-        if pending:
-            write_summary(out_dir / "summary.json", {**summary, "outputs_pending": pending})
-        left = _write_outputs(flight, out_dir, pending, summary, stop)
-        if left:
-            summary["outputs_pending"] = left
-        write_summary(out_dir / "summary.json", summary)
+        _write_flight(cfg, config_toml, out_dir, flight, plots, replay, stop)
         signum = stop.signum
     return RunOutcome(
         out_dir, flight.status, flight.reason, flight.metrics, flight.wall_time_s, signum
     )
+
+
+def execute_batch(cfgs: list[RunConfig], out_dirs: list[Path], *, plans=None, plots: bool = False,
+                  replay: bool = False, progress=None) -> list[RunOutcome]:  # fmt: skip
+    """:func:`execute` for many configs at once: the state-feedback ones fly as lockstep
+    batches (``sim.app.batch.run_batch``), the others (IBVS) one by one; each run folder
+    is written as the case ends, and is what :func:`execute` writes for that config
+    alone, bitwise, but for the wall clock (``created_utc``, ``real_time_factor``).
+
+    Args:
+        cfgs, out_dirs: the configs and their run folders.
+        plans: their validated flights (``sim.app.flights.flight_for``), if made already.
+        progress: optional callable(fraction) of the batch's progress.
+
+    Returns:
+        The outcomes, in the order of ``cfgs`` (None for one a stop request left unrun);
+        ``wall_time_s`` is that of the batch it flew in.
+
+    Raises:
+        UamError subclasses for bad inputs, before any output.
+    """
+    plans = [flight_for(cfg) for cfg in cfgs] if plans is None else list(plans)
+    outcomes: list[RunOutcome | None] = [None] * len(cfgs)
+    engine = [i for i, p in enumerate(plans) if isinstance(p, StateFeedbackFlight)]
+    with stop_on_signals() as stop:
+        texts = {}
+        for i in engine:
+            out_dirs[i] = prepare_out_dir(Path(out_dirs[i]))
+            texts[i] = cfgs[i].to_toml()
+            write_atomic(out_dirs[i] / "config.toml", texts[i])
+
+        def take(j: int, case) -> None:
+            i = engine[j]
+            flight = plans[i].flight_of(case)
+            _write_flight(cfgs[i], texts[i], out_dirs[i], flight, plots, replay, stop)
+            outcomes[i] = RunOutcome(out_dirs[i], flight.status, flight.reason, flight.metrics,
+                                     flight.wall_time_s, stop.signum)  # fmt: skip
+
+        if engine:
+            run_batch([cfgs[i] for i in engine], cases=[plans[i].setup.case for i in engine],
+                      sink=take, progress=progress)  # fmt: skip
+        for i in range(len(plans)):
+            if outcomes[i] is None and not stop:  # not on the engine (IBVS): alone
+                outcomes[i] = execute(cfgs[i], out_dirs[i], plots=plots, replay=replay,
+                                      progress=False)  # fmt: skip
+    return outcomes
+
+
+def _write_flight(cfg, config_toml: str, out_dir: Path, flight: Flight, plots: bool,
+                  replay: bool, stop) -> None:  # fmt: skip
+    """Steps 2-5 of the module docstring for a flight that has flown."""
+    write_npz(out_dir / "result.npz", flight.arrays)
+    summary = _summary(cfg, config_toml, flight)
+    pending = [name for name, asked in (("plots", plots), ("replay", replay)) if asked]
+    if len(flight.arrays["t"]) < 2:
+        pending = []  # nothing to draw
+    if pending:
+        write_summary(out_dir / "summary.json", {**summary, "outputs_pending": pending})
+    left = _write_outputs(flight, out_dir, pending, summary, stop)
+    if left:
+        summary["outputs_pending"] = left
+    write_summary(out_dir / "summary.json", summary)
 
 
 def _summary(cfg: RunConfig, config_toml: str, flight: Flight) -> dict:

@@ -7,7 +7,14 @@ import sys
 from pathlib import Path
 
 from sim.studies.status import CaseStatus
-from sim.studies.sweep import SweepResult, SweepSpec, expand_cases, load_spec, run_sweep
+from sim.studies.sweep import (
+    DEFAULT_BATCH_SIZE,
+    SweepResult,
+    SweepSpec,
+    expand_cases,
+    load_spec,
+    run_sweep,
+)
 from uam_pin.errors import SweepSpecError
 
 __all__ = ["register"]
@@ -48,6 +55,13 @@ def register(sub) -> None:
         "--no-run-folders",
         action="store_true",
         help="keep only case.json per case (workers without a shared file system)",
+    )
+    p.add_argument(
+        "--batch-size",
+        type=int,
+        default=DEFAULT_BATCH_SIZE,
+        help=f"cases per lockstep batch of the engine, one batch a worker or Dask task at a "
+        f"time (default: {DEFAULT_BATCH_SIZE})",
     )
     p.add_argument("--dry-run", action="store_true", help="print the cases and exit")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -90,6 +104,7 @@ def _run_cli_sweep(spec: SweepSpec, out: Path, args) -> SweepResult:
         progress=not args.quiet,
         retry_failed=args.retry_failed,
         keep_runs=not args.no_run_folders,
+        batch_size=args.batch_size,
     )
 
 

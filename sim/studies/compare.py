@@ -2,9 +2,12 @@
 
 Every case is the same resolved run config (scenario, arm, vehicle, initial
 state, reference, disturbance, dt, seed, ...) with only ``controller`` changed.
-The cases run in parallel worker processes (``ProcessPoolExecutor`` with the
-``spawn`` context: nothing of the parent's state leaks into a worker) and each
-writes an ordinary run folder ``OUT/<controller>/`` through ``sim.app.run.execute``.
+The cases are dealt into ``jobs`` batches, each run in a worker process
+(``ProcessPoolExecutor`` with the ``spawn`` context: nothing of the parent's state
+leaks into a worker) by ``sim.app.run.execute_batch`` (the batch engine; each
+controller is its own lockstep sub-batch, its law being its own kernel), and each case
+writes an ordinary run folder ``OUT/<controller>/``, what ``sim.app.run.execute``
+writes for it alone.
 Then the parent writes
 
 - ``comparison.csv`` and ``comparison.md``: one row per controller with its
@@ -76,7 +79,7 @@ from pathlib import Path
 import numpy as np
 
 from controllers import CONTROLLERS, controller_class
-from sim.app.run import execute, resolve_config
+from sim.app.run import execute, execute_batch, resolve_config
 from sim.core.disturbances import DISTURBANCE_KINDS
 from sim.core.status import RunStatus
 from sim.io.plots import pyplot, save_figure
@@ -218,6 +221,31 @@ def _run_case(cfg_data: dict, out_dir: str, plots: bool, replay: bool) -> dict:
     return res
 
 
+def _run_batch(cfg_data: list[dict], out_dirs: list[str], plots: bool, replay: bool) -> list:
+    """Worker: cases as one ``execute_batch``; if that raises, each case alone (so that
+    one failing controller is one failed row)."""
+    started = time.perf_counter()
+    try:
+        cfgs = [RunConfig.from_dict(d, "compare") for d in cfg_data]
+        outcomes = execute_batch(cfgs, [Path(o) for o in out_dirs], plots=plots, replay=replay)
+    except KeyboardInterrupt:
+        return [{"status": RunStatus.INTERRUPTED, "reason": "interrupted before the run started",
+                 "out_dir": None, "metrics": {}, "wall_time_s": time.perf_counter() - started,
+                 "worker_pid": os.getpid()} for _ in cfg_data]  # fmt: skip
+    except Exception:  # noqa: BLE001 - find which case fails: each alone
+        return [_run_case(d, o, plots, replay) for d, o in zip(cfg_data, out_dirs, strict=True)]
+    out = []
+    for o in outcomes:
+        if o is None:
+            out.append({"status": RunStatus.INTERRUPTED, "reason": "the comparison was stopped",
+                        "out_dir": None, "metrics": {}, "wall_time_s": float("nan")})  # fmt: skip
+        else:
+            out.append({"status": o.status, "reason": o.reason, "out_dir": str(o.out_dir),
+                        "metrics": o.metrics, "wall_time_s": o.wall_time_s})  # fmt: skip
+        out[-1]["worker_pid"] = os.getpid()
+    return out
+
+
 def _run_case_inner(cfg_data: dict, out_dir: str, plots: bool, replay: bool, started) -> dict:
     try:
         cfg = RunConfig.from_dict(cfg_data, "compare")
@@ -331,54 +359,50 @@ def run_comparison(
 
 
 def _run_all(runnable, out: Path, jobs: int, plots: bool, replay: bool, cases: dict, say):
-    """Run the cases in ``jobs`` spawned processes; fill ``cases`` as they finish.
+    """Run the cases as ``jobs`` batches in as many spawned processes; fill ``cases`` as
+    the batches finish.
 
     On Ctrl-C (which the workers receive too: their runs end as "interrupted" with
-    valid folders) the running cases are collected and the others never start.
+    valid folders) the running batches are collected.
     """
     total = len(runnable)
     finished: list[str] = []
 
-    def record(fut, name: str) -> None:
+    def record(fut, names: list[str]) -> None:
         try:
-            res = fut.result()
+            results = fut.result()
         except Exception as exc:  # noqa: BLE001 - e.g. a worker killed by the OS
-            res = {"status": CaseStatus.FAILED, "reason": f"{type(exc).__name__}: {exc}",
-                   "out_dir": None, "metrics": {}, "wall_time_s": float("nan")}
-        cases[name] = CaseResult(
-            name, res["status"], res["reason"] or "",
-            Path(res["out_dir"]) if res["out_dir"] else None,
-            dict(res["metrics"]), float(res["wall_time_s"]), res.get("worker_pid"),
-        )
-        finished.append(name)
-        say(f"  [{len(finished)}/{total}] {name}: {res['status']} in {res['wall_time_s']:.1f} s")
+            results = [{"status": CaseStatus.FAILED, "reason": f"{type(exc).__name__}: {exc}",
+                        "out_dir": None, "metrics": {}, "wall_time_s": float("nan")}
+                       for _ in names]  # fmt: skip
+        for name, res in zip(names, results, strict=True):
+            cases[name] = CaseResult(
+                name, res["status"], res["reason"] or "",
+                Path(res["out_dir"]) if res["out_dir"] else None,
+                dict(res["metrics"]), float(res["wall_time_s"]), res.get("worker_pid"),
+            )
+            finished.append(name)
+            say(f"  [{len(finished)}/{total}] {name}: {res['status']} "
+                f"(batch of {len(names)}, {res['wall_time_s']:.1f} s)")  # fmt: skip
 
-    # Submit at most ``jobs`` cases at a time: the executor would otherwise queue the
-    # next ones inside the workers, where Ctrl-C can no longer cancel them.
-    queue = list(runnable)
-    futures: dict = {}
-
-    def submit(pool):
-        cfg = queue.pop(0)
-        fut = pool.submit(_run_case, dict(cfg), str(out / cfg["controller"]), plots, replay)
-        futures[fut] = cfg["controller"]
-        return fut
-
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
-        running: set = set()
+    batches = [b for b in (list(runnable)[i::jobs] for i in range(jobs)) if b]
+    with ProcessPoolExecutor(max_workers=len(batches), mp_context=get_context("spawn")) as pool:
+        futures = {}
+        for batch in batches:
+            fut = pool.submit(_run_batch, [dict(c) for c in batch],
+                              [str(out / c["controller"]) for c in batch], plots, replay)
+            futures[fut] = [c["controller"] for c in batch]
+        running = set(futures)
         try:
-            while queue or running:
-                while queue and len(running) < jobs:
-                    running.add(submit(pool))
+            while running:
                 done, running = wait(running, return_when=FIRST_COMPLETED)
                 for fut in done:
                     record(fut, futures[fut])
         except KeyboardInterrupt:
-            say("  interrupted: collecting the running cases; the others are not started")
-            queue.clear()
-            for fut, name in futures.items():
-                if name not in cases and not fut.cancel():
-                    record(fut, name)
+            say("  interrupted: collecting the running batches")
+            for fut, names in futures.items():
+                if names[0] not in cases and not fut.cancel():
+                    record(fut, names)
     for cfg in runnable:
         name = cfg["controller"]
         if name not in cases:

@@ -45,16 +45,23 @@ random numbers); the run seed of a case is drawn from
 ``SeedSequence(seed, spawn_key=(1, s, crc32(grid point)))``, so each case has
 its own. Expansion is therefore deterministic and independent of the machine.
 
-Each case is one ``sim.app.run.execute`` (no plots, no replay) in
-``OUT/cases/<case_id>/``; the driver writes ``case.json`` (parameters, status,
-metrics) when the case returns, and a rerun skips every case with a
-``case.json``. A bad input (``ConfigError``: e.g. an option a controller rejects)
-becomes an ``error`` row, an exception inside a run a ``failed`` row, divergence
-a ``diverged`` row; none of them stops the sweep. At the end it writes
-``cases.csv`` (one row a case), ``plots/`` and ``report.md`` (``sim.studies.sweep_report``).
+Cases run as batches of the engine: the driver packs the cases to run into batches
+of at most ``batch_size`` (:func:`pack_cases`: one batch shares the controller, the
+vehicle, the arm and the time grid, so its vehicles share a model group and a
+controller ``batch_key()`` and step in lockstep), and each batch is one
+``sim.app.run.execute_batch`` (no plots, no replay) writing every case's run folder
+``OUT/cases/<case_id>/``, bitwise what ``execute`` writes for the case alone but for
+the wall clock (``created_utc``, ``real_time_factor``). The driver writes
+``case.json`` (parameters, status, metrics) when the batch returns, and a rerun skips
+every case with a ``case.json``. A record's ``wall_time_s`` and ``cpu_time_s`` are its
+batch's divided by the batch's cases (``batch_size``). A bad input (``ConfigError``:
+e.g. an option a controller rejects) becomes an ``error`` row, an exception inside a
+run a ``failed`` row, divergence a ``diverged`` row; none of them stops the sweep. At
+the end it writes ``cases.csv`` (one row a case), ``plots/`` and ``report.md``
+(``sim.studies.sweep_report``).
 
 Runs on a local process pool (``forkserver``, imports preloaded) or, with
-``scheduler``, on a Dask distributed cluster (one task a case; workers need only
+``scheduler``, on a Dask distributed cluster (one task a batch; workers need only
 the installed package).
 """
 
@@ -81,7 +88,8 @@ from pathlib import Path
 import numpy as np
 
 from controllers import CONTROLLERS
-from sim.app.run import execute
+from sim.app.flights import flight_for
+from sim.app.run import execute, execute_batch
 from sim.core.status import RunStatus
 from sim.io.run_folder import prepare_out_dir, write_atomic
 from sim.scenarios.config import DEFAULTS, RunConfig
@@ -98,8 +106,16 @@ __all__ = [
     "parse_spec",
     "expand_cases",
     "run_case",
+    "run_cases_batch",
+    "pack_cases",
     "run_sweep",
+    "DEFAULT_BATCH_SIZE",
 ]
+
+#: Cases per batch by default: measured in docs/sweeps.md § Throughput (the cost per
+#: vehicle-step flattens out beyond a few dozen vehicles, and smaller batches keep both
+#: workers busy to the end and a lost worker cheap).
+DEFAULT_BATCH_SIZE = 32
 
 #: Metrics that depend on the wall clock (excluded from reproducibility checks).
 WALL_CLOCK_METRICS = ("real_time_factor",)
@@ -547,6 +563,85 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
     return record
 
 
+def run_cases_batch(cases: list[Case], cases_dir: str, keep_runs: bool = True) -> list[dict]:
+    """Run cases as one batch of the engine (``sim.app.run.execute_batch``); never raises
+    for a bad config or a failing run. Returns one record each, in order, as
+    :func:`run_case` gives (``wall_time_s``, ``cpu_time_s``: the batch's divided by its
+    cases; ``batch_size``). A case whose config is bad is an ``error`` row and does not
+    stop the others; an exception inside the batch reruns its cases one by one, so that
+    one case cannot fail the rest."""
+    started, cpu_started = time.perf_counter(), time.process_time()
+    host, pid = socket.gethostname(), os.getpid()
+    records = [_record(case, CaseStatus.FAILED, "", host, pid) for case in cases]
+    tmp = None if keep_runs else tempfile.TemporaryDirectory(prefix="uam-batch-")
+    root = Path(cases_dir) if keep_runs else Path(tmp.name)
+    todo, cfgs, plans, outs = [], [], [], []
+    try:
+        for j, case in enumerate(cases):
+            try:
+                cfg = RunConfig.from_dict(case.config_data, f"case {case.case_id}")
+                plan = flight_for(cfg)
+            except UamError as exc:
+                records[j].update(status=CaseStatus.ERROR, reason=f"{type(exc).__name__}: {exc}")
+                continue
+            except Exception as exc:  # noqa: BLE001 - a failing case is a row
+                records[j].update(status=CaseStatus.FAILED, reason=_where(exc))
+                continue
+            todo.append(j)
+            cfgs.append(cfg)
+            plans.append(plan)
+            outs.append(root / case.case_id)
+        if todo:
+            try:
+                outcomes = execute_batch(cfgs, outs, plans=plans)
+            except Exception:  # noqa: BLE001 - find the case that fails: each alone
+                outcomes = None
+            for n, j in enumerate(todo):
+                if outcomes is None:
+                    records[j] = run_case(cases[j], cases_dir, keep_runs)
+                elif outcomes[n] is None:  # a stop request came before it ran
+                    records[j].update(status=RunStatus.INTERRUPTED, reason="not run: stopped")
+                else:
+                    o = outcomes[n]
+                    records[j].update(status=o.status, reason=o.reason,
+                                      metrics=_clean_metrics(o.metrics))  # fmt: skip
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    n = max(1, len(cases))
+    wall, cpu = time.perf_counter() - started, time.process_time() - cpu_started
+    for rec in records:
+        rec.update(wall_time_s=wall / n, cpu_time_s=cpu / n, batch_size=len(cases))
+    return records
+
+
+def _where(exc: BaseException) -> str:
+    tb = traceback.extract_tb(exc.__traceback__)
+    where = f" at {Path(tb[-1].filename).name}:{tb[-1].lineno}" if tb else ""
+    return f"{type(exc).__name__}: {exc}{where}"
+
+
+def pack_cases(todo: list[Case], batch_size: int) -> list[list[Case]]:
+    """The cases in batches of at most ``batch_size`` that can step in lockstep: grouped
+    by controller, vehicle, arm, mount and time grid (dt, control_dt, output_rate,
+    duration, mode, integrator), in the order of ``todo`` within a group, the largest
+    batches first. A case whose config does not resolve is a batch of its own (its row
+    says why)."""
+    groups: dict = {}
+    for case in todo:
+        try:
+            cfg = RunConfig.from_dict(case.config_data, f"case {case.case_id}")
+            key = tuple(json.dumps(cfg[k], sort_keys=True, default=str)
+                        for k in ("controller", "vehicle", "arm", "mount", "dt", "control_dt",
+                                  "output_rate", "duration", "mode", "integrator"))  # fmt: skip
+        except UamError:
+            key = ("unresolved", case.index)
+        groups.setdefault(key, []).append(case)
+    batches = [members[a : a + batch_size] for members in groups.values()
+               for a in range(0, len(members), batch_size)]  # fmt: skip
+    return sorted(batches, key=len, reverse=True)
+
+
 def _clean_metrics(metrics: dict) -> dict:
     out = {}
     for key, value in metrics.items():
@@ -614,6 +709,7 @@ def run_sweep(
     retry_failed: bool = False,
     keep_runs: bool = True,
     report: bool = True,
+    batch_size: int = DEFAULT_BATCH_SIZE,
 ) -> SweepResult:
     """Run every case of ``spec`` not already recorded in ``out_dir``.
 
@@ -628,10 +724,17 @@ def run_sweep(
         retry_failed: rerun recorded ``error`` / ``failed`` cases too.
         keep_runs: keep every run folder (see :func:`run_case`).
         report: write ``cases.csv``, plots and ``report.md`` at the end.
+        batch_size: cases per batch of the engine (:func:`pack_cases`); each local worker
+            or Dask task runs one batch at a time.
 
     Returns:
         A :class:`SweepResult` with one record per case, in expansion order.
+
+    Raises:
+        SweepSpecError: batch_size < 1.
     """
+    if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
+        raise SweepSpecError(f"--batch-size: a whole number >= 1, got {batch_size!r}")
 
     out_dir = prepare_out_dir(Path(out_dir))
     cases = expand_cases(spec)
@@ -673,15 +776,17 @@ def run_sweep(
         bar.set_postfix(fail=failures, refresh=False)
 
     try:
+        batches = pack_cases(todo, batch_size)
         if not todo:
             pass  # everything already recorded
         elif scheduler is not None:
-            _run_dask(todo, cases_dir, keep_runs, scheduler, done)
+            _run_dask(batches, cases_dir, keep_runs, scheduler, done)
         elif workers == 0:
-            for case in todo:
-                done(run_case(case, cases_dir, keep_runs))
+            for batch in batches:
+                for rec in run_cases_batch(batch, cases_dir, keep_runs):
+                    done(rec)
         else:
-            _run_pool(todo, cases_dir, keep_runs, workers, done)
+            _run_pool(batches, cases_dir, keep_runs, workers, done)
     finally:
         bar.close()
     wall = time.perf_counter() - started
@@ -718,46 +823,58 @@ def _lost(case: Case, exc: BaseException) -> dict:
     return record
 
 
-def _run_pool(todo: list[Case], cases_dir: str, keep_runs: bool, workers: int, done) -> None:
+def _run_pool(batches: list[list[Case]], cases_dir: str, keep_runs: bool, workers: int,
+              done) -> None:  # fmt: skip
 
     with _local_executor(workers) as pool:
-        futures = {pool.submit(run_case, case, cases_dir, keep_runs): case for case in todo}
+        futures = {pool.submit(run_cases_batch, batch, cases_dir, keep_runs): batch
+                   for batch in batches}  # fmt: skip
         try:
             for fut in as_completed(futures):
                 try:
-                    done(fut.result())
+                    records = fut.result()
                 except Exception as exc:  # noqa: BLE001 - a dead worker: not recorded, rerun
-                    done(_lost(futures[fut], exc), persist=False)
+                    records = [_lost(case, exc) for case in futures[fut]]
+                    for rec in records:
+                        done(rec, persist=False)
+                    continue
+                for rec in records:
+                    done(rec)
         except KeyboardInterrupt:
             for fut in futures:
                 fut.cancel()
             raise
 
 
-def _run_dask(todo: list[Case], cases_dir: str, keep_runs: bool, scheduler, done) -> None:
+def _run_dask(batches: list[list[Case]], cases_dir: str, keep_runs: bool, scheduler,
+              done) -> None:  # fmt: skip
     from distributed import Client, as_completed
 
     own = not isinstance(scheduler, Client)
     client = Client(scheduler) if own else scheduler
     try:
         futures = {}
-        for case in todo:
+        for batch in batches:
             fut = client.submit(
-                run_case,
-                case,
+                run_cases_batch,
+                batch,
                 cases_dir,
                 keep_runs,
                 pure=False,
-                key=f"uam-case-{case.case_id}-{time.time_ns()}",
+                key=f"uam-batch-{batch[0].case_id}-{len(batch)}-{time.time_ns()}",
             )
-            futures[fut.key] = (fut, case)
+            futures[fut.key] = (fut, batch)
         try:
             for fut in as_completed([f for f, _ in futures.values()]):
-                case = futures[fut.key][1]
+                batch = futures[fut.key][1]
                 try:
-                    done(fut.result())
+                    records = fut.result()
                 except Exception as exc:  # noqa: BLE001 - KilledWorker etc.: rerun next time
-                    done(_lost(case, exc), persist=False)
+                    for case in batch:
+                        done(_lost(case, exc), persist=False)
+                    continue
+                for rec in records:
+                    done(rec)
         except KeyboardInterrupt:
             client.cancel([f for f, _ in futures.values()])
             raise

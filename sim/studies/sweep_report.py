@@ -33,7 +33,7 @@ __all__ = ["flat_row", "write_table", "read_table", "axis_groups", "write_output
 
 _TIME_RE = re.compile(r"t = [-+0-9.e]+ s")
 _FIXED = ("index", "case_id", "controller", "sample", "seed")
-_TAIL = ("status", "success", "reason", "wall_time_s", "cpu_time_s", "host", "pid")
+_TAIL = ("status", "success", "reason", "wall_time_s", "cpu_time_s", "batch_size", "host", "pid")
 #: Metrics drawn in the error-distribution plot (when present).
 PLOT_METRICS = ("final_position_error_m", "rms_position_error_m")
 #: Numeric axes with more distinct values than this are binned (quantiles) in the report.
