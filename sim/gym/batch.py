@@ -34,7 +34,7 @@ from sim.core.disturbances import Disturbance
 from sim.core.laws import ACTION_MODES, ActionArmLaw, ActionLaw, arm_law, vehicle_law
 from sim.core.loop import Stepper, Timing
 from sim.core.status import RunStatus
-from sim.gym.kernels import REWARD_KEYS, obs_size, observe_rows, scale_actions
+from sim.gym.kernels import REWARD_KEYS, obs_names, obs_size, observe_rows, scale_actions
 from sim.gym.randomize import check_randomization, default_estimates, draw_episode
 from sim.gym.tasks import Task
 from sim.plants.uam import UamClosedLoop
@@ -159,6 +159,7 @@ class GymBatch:
         self._init_spaces()
         self.n_xc = self.system.XC.shape[1] if observe_estimates else 0
         self.n_obs = obs_size(self.n_arm, self.n_xc)
+        self.obs_names = obs_names(self.uam.arm_joint_names, self._xc_names())
         self.OBS = np.zeros((N, self.n_obs))
         self.R = np.zeros(N)
         self.A = np.zeros((N, self.n_act))
@@ -204,6 +205,12 @@ class GymBatch:
             scale = np.concatenate([[s * self.u_hover], s * self.tau_max, s * self.arm_effort])
         self.OFFSET, self.SCALE = offset, scale
         self.n_act = offset.shape[0]
+
+    def _xc_names(self) -> list[str]:
+        if not self.n_xc:
+            return []
+        names = getattr(self.setup.case.controller, "STATE_NAMES", None)
+        return [f"xc.{n}" for n in names] if names else [f"xc.{i}" for i in range(self.n_xc)]
 
     # ---------------------------------------------------------------- episodes
     def reset_env(self, j: int, rng: np.random.Generator, randomize: dict | None = None,

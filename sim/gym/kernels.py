@@ -51,6 +51,7 @@ __all__ = [
     "O_E_PSI",
     "O_ARM",
     "obs_size",
+    "obs_names",
     "scale_actions",
     "observe_rows",
     "REWARD_KEYS",
@@ -65,6 +66,16 @@ _TWO_PI = 2.0 * math.pi
 def obs_size(n_arm: int, n_xc: int) -> int:
     """Columns of an observation row (module docstring)."""
     return O_ARM + 3 * n_arm + n_xc
+
+
+def obs_names(joints: list[str], xc_names: list[str]) -> list[str]:
+    """The name of each observation column (module docstring)."""
+    names = [f"p_ned.{i}" for i in range(3)] + [f"v_ned.{i}" for i in range(3)]
+    names += [f"R_ned_frd.{i}{j}" for i in range(3) for j in range(3)]
+    names += [f"omega_frd.{i}" for i in range(3)] + [f"e_p.{i}" for i in range(3)]
+    names += [f"e_v.{i}" for i in range(3)] + ["e_psi"]
+    names += [f"alpha.{j}" for j in joints] + [f"alpha_dot.{j}" for j in joints]
+    return names + [f"e_alpha.{j}" for j in joints] + list(xc_names)
 
 
 @njit(cache=True)

@@ -4,6 +4,7 @@ its summary.json and its row, but for the wall clock), and the packing."""
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import pytest
 from sim.studies.sweep import (
     WALL_CLOCK_METRICS,
     expand_cases,
+    load_spec,
     pack_cases,
     parse_spec,
     run_case,
@@ -111,3 +113,11 @@ def test_no_run_folders_and_the_report_work_on_batches(tmp_path):
                for r in result.records)  # fmt: skip
     rows = read_table(result.table)
     assert len(rows) == 16 and "batch_size" in rows[0]
+
+
+def test_the_monte_carlo_example_is_1000_cases_in_full_batches():
+    path = Path(__file__).resolve().parents[2] / "examples" / "monte_carlo_figure8.toml"
+    cases = expand_cases(load_spec(path))
+    assert len(cases) == 1000 and cases[0].config_data["duration"] == 30.0
+    batches = pack_cases(cases, 32)
+    assert [len(b) for b in batches] == [32] * 31 + [8]  # one controller, arm, time grid

@@ -164,6 +164,8 @@ def test_residual_estimates_are_observed_and_drawn_per_episode():
         obs, _ = env.reset(seed=seed)
         a_hat.append(obs[O_ARM + 6 + 1])  # absc-modified's XC_A_HAT column
     m = env.batch.m_nominal
+    names = env.batch.obs_names
+    assert len(names) == env.observation_space.shape[0] and names[O_ARM + 7] == "xc.a_hat"
     assert a_hat[0] != a_hat[1]
     assert 1 / (1.3 * m) - 1e-6 <= min(a_hat) and max(a_hat) <= 1 / (0.7 * m) + 1e-6
 
