@@ -33,6 +33,8 @@ __all__ = [
     "wrench_of",
     "lag_step",
     "mix_rows",
+    "mix_rotor_rows",
+    "realize_row",
     "mixer_row_size",
     "MIX_P_N",
     "MIX_P_F_MIN",
@@ -149,6 +151,47 @@ def lag_step(f, f_cmd, dt, time_constant_s):
 
 
 @njit(cache=True)
+def realize_row(prm, f_cmd, f):
+    """Rotor thrust commands f_cmd (n) [N] each clamped to [f_min, f_max] into f (n)
+    (``Mixer.realize``, the rotor-thrust input path); returns saturated."""
+    n = int(prm[MIX_P_N])
+    f_min, f_max = prm[MIX_P_F_MIN], prm[MIX_P_F_MAX]
+    saturated = False
+    for i in range(n):
+        x = f_cmd[i]
+        if x < f_min:
+            x = f_min
+        if x > f_max:
+            x = f_max
+        f[i] = x
+        if x != f_cmd[i]:
+            saturated = True
+    return saturated
+
+
+@njit(cache=True)
+def _lag_and_realize(k, dt, lag, prm, F, F_SET, REAL, rot, sat):
+    """Vehicle k's motor lag towards the clamped thrusts ``rot[0:n]`` (in place), the
+    realized wrench into REAL[k] and the saturation flag (``mix_rows``)."""
+    n = int(prm[MIX_P_N])
+    f = rot[0:n]
+    tc = prm[MIX_P_TIME_CONSTANT]
+    if lag and tc > 0.0:
+        fl = F[k]
+        if not F_SET[k]:
+            for i in range(n):
+                fl[i] = f[i]
+            F_SET[k] = True
+        lag_step(fl, f, dt, tc)
+        for i in range(n):
+            f[i] = fl[i]
+    u, t1, t2, t3 = wrench_of(prm, f)
+    r = REAL[k]
+    r[0], r[1], r[2], r[3] = u, t1, t2, t3
+    rot[2 * n] = 1.0 if sat else 0.0
+
+
+@njit(cache=True)
 def mix_rows(dt, lag, CMD, P, F, F_SET, REAL, ROT, active):
     """The mixer of every active vehicle: commanded CMD (K, 4) [u, tau_frd] -> realized
     REAL (K, 4) and ROT (K, 2 n + 1) [f, f_cmd, saturated 1/0].
@@ -163,23 +206,30 @@ def mix_rows(dt, lag, CMD, P, F, F_SET, REAL, ROT, active):
         prm = P[k]
         n = int(prm[MIX_P_N])
         rot = ROT[k]
-        f, f_cmd = rot[0:n], rot[n : 2 * n]
         c = CMD[k]
-        sat = allocate_row(c[0], c[1], c[2], c[3], prm, f_cmd, f)
-        tc = prm[MIX_P_TIME_CONSTANT]
-        if lag and tc > 0.0:
-            fl = F[k]
-            if not F_SET[k]:
-                for i in range(n):
-                    fl[i] = f[i]
-                F_SET[k] = True
-            lag_step(fl, f, dt, tc)
-            for i in range(n):
-                f[i] = fl[i]
-        u, t1, t2, t3 = wrench_of(prm, f)
-        r = REAL[k]
-        r[0], r[1], r[2], r[3] = u, t1, t2, t3
-        rot[2 * n] = 1.0 if sat else 0.0
+        sat = allocate_row(c[0], c[1], c[2], c[3], prm, rot[n : 2 * n], rot[0:n])
+        _lag_and_realize(k, dt, lag, prm, F, F_SET, REAL, rot, sat)
+
+
+@njit(cache=True)
+def mix_rotor_rows(dt, lag, FCMD, CMD, P, F, F_SET, REAL, ROT, active):
+    """:func:`mix_rows` from rotor thrust commands FCMD (K, n) [N] instead of an
+    allocation (each clamped, :func:`realize_row`); CMD (K, 4) receives the wrench
+    ``B f_cmd`` they ask for."""
+    for k in range(CMD.shape[0]):
+        if not active[k]:
+            continue
+        prm = P[k]
+        n = int(prm[MIX_P_N])
+        rot = ROT[k]
+        f_cmd = rot[n : 2 * n]
+        for i in range(n):
+            f_cmd[i] = FCMD[k, i]
+        u, t1, t2, t3 = wrench_of(prm, f_cmd)
+        c = CMD[k]
+        c[0], c[1], c[2], c[3] = u, t1, t2, t3
+        sat = realize_row(prm, f_cmd, rot[0:n])
+        _lag_and_realize(k, dt, lag, prm, F, F_SET, REAL, rot, sat)
 
 
 # ------------------------------------------------------------------ the objects
@@ -241,6 +291,29 @@ class Mixer:
                            f_cmd, f)  # fmt: skip
         w = wrench_of(self._row, f)
         return Allocation(f_cmd, f, float(w[0]), np.array(w[1:4]), bool(sat))
+
+    def realize(self, f_cmd: np.ndarray) -> Allocation:
+        """What rotor thrust commands f_cmd (n,) [N] realize: each rotor clamped to
+        [f_min, f_max], and the wrench ``B f`` of the clamped thrusts (the rotor-thrust
+        input path: rotor-level control; :func:`realize_row`)."""
+        f_cmd = np.array(f_cmd, dtype=float)
+        f = np.empty(self.n_rot)
+        sat = realize_row(self._row, f_cmd, f)
+        w = wrench_of(self._row, f)
+        return Allocation(f_cmd, f, float(w[0]), np.array(w[1:4]), bool(sat))
+
+    def torque_authority(self, u: float) -> np.ndarray:
+        """The largest |tau_i| [N m] about each FRD axis at collective thrust u [N] with
+        the other two torques zero, every rotor inside [f_min, f_max] (3,)."""
+        B_pinv = np.linalg.pinv(self.B)
+        f_u = B_pinv[:, 0] * u
+        out = np.zeros(3)
+        for i in range(3):
+            d = B_pinv[:, i + 1]
+            room = [((self.f_max - f) / x if x > 0 else (f - self.f_min) / -x)
+                    for f, x in zip(f_u.tolist(), d.tolist(), strict=True) if x != 0.0]  # fmt: skip
+            out[i] = max(0.0, min(room)) if room else 0.0
+        return out
 
     def wrench(self, f: np.ndarray) -> tuple[float, np.ndarray]:
         """(u, tau_frd) realized by rotor thrusts f (no clamping)."""

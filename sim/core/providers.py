@@ -4,12 +4,14 @@ Each is a small object that fills batch rows (one row a vehicle) at a time t, by
 compiled batch kernels on per-vehicle parameter rows (so one batch holds K different
 references, rotor sets and disturbances):
 
-- :class:`ReferenceRows` ``fill(t, REF, active)``: vehicle references (``REF_*``);
-- :class:`ArmReferenceRows` ``fill(t, AREF, active)``: arm references
+- :class:`ReferenceRows` ``fill(t, REF, active, times)``: vehicle references (``REF_*``);
+- :class:`ArmReferenceRows` ``fill(t, AREF, active, times)``: arm references
   ``[alpha_d, alpha_d_dot, alpha_d_ddot]`` (3 n_arm);
 - :class:`MixerRows` ``mix(CMD, REAL, ROT, dt, active, lag)``: commanded (u, tau_frd)
   to the realized (u, tau_frd) of the rotors (eq. 2.7, saturation, motor lag) and the
-  rotor thrusts (``sim.core.actuators.mix_rows``);
+  rotor thrusts (``sim.core.actuators.mix_rows``); ``mix_rotors(F, CMD, ...)`` the same
+  from rotor thrust commands (rotor-level inputs, the ``rotor`` action mode of
+  ``sim.gym``; ``mix_rotor_rows``);
 - :class:`DisturbanceRows` ``fill(t, WEXT, active)``: the external wrench
   ``[f_ext_ned, tau_ext_frd]`` of eq. 2.5 (``sim.core.disturbances.disturbance_rows``).
 
@@ -17,6 +19,12 @@ The references come from a higher layer (``sim.references``): each object brings
 own batch kernel (``batch_kernel()``, ``fn(t, P, ROWS, active)``) and parameter row
 (``params()``). Vehicles whose kernels are the same run in one call. A reference that
 is a plain Python callable (no kernel) is called vehicle by vehicle, as before.
+
+``times`` (optional, (K,)) replaces t for each vehicle: the episode time of a vehicle
+that restarted inside a running batch (``sim.plants.uam.UamClosedLoop.restart``, a
+learning environment's reset; such a batch has constant disturbances). Rows are cached
+by t until ``invalidate()``; a vehicle's disturbance is replaced with ``set(k, ...)`` and
+its motor state with ``MixerRows.reset(k)``.
 """
 
 from __future__ import annotations
@@ -25,7 +33,7 @@ import math
 
 import numpy as np
 
-from sim.core.actuators import mix_rows
+from sim.core.actuators import mix_rotor_rows, mix_rows
 from sim.core.disturbances import DIST_P_MASS, disturbance_rows
 from uam_pin.types import reference_row
 
@@ -76,6 +84,15 @@ class KernelRows:
             else:
                 kernel(t, P, ROWS, np.logical_and(mask, active, out=buf))
 
+    def run_at(self, t: float, times, ROWS: np.ndarray, active: np.ndarray) -> None:
+        """:meth:`run` at each vehicle's own time ``times[k]`` (None: all at t): one call
+        per distinct time among the active vehicles."""
+        if times is None:
+            self.run(t, ROWS, active)
+            return
+        for tk in np.unique(times[active]).tolist():
+            self.run(tk, ROWS, active & (times == tk))
+
     def call(self, ROWS: np.ndarray, active: np.ndarray):
         """(fn, args) with ``fn(t, *args)`` = the one kernel of a batch whose every vehicle
         has the same kernel (the hot call, its arguments bound once), else None."""
@@ -97,13 +114,13 @@ class ReferenceRows:
         self.rows = KernelRows(self.references)
         self._t = math.nan
 
-    def fill(self, t: float, REF: np.ndarray, active: np.ndarray) -> None:
+    def fill(self, t: float, REF: np.ndarray, active: np.ndarray, times=None) -> None:
         if t == self._t:
             return
-        self.rows.run(t, REF, active)
+        self.rows.run_at(t, times, REF, active)
         for k, ref in self.rows.python:
             if active[k]:
-                reference_row(ref(t), REF[k])
+                reference_row(ref(t if times is None else float(times[k])), REF[k])
         self._t = t
 
     def call(self, REF, active):
@@ -130,14 +147,14 @@ class ArmReferenceRows:
         self.any = self.rows.any
         self._t = math.nan
 
-    def fill(self, t: float, AREF: np.ndarray, active: np.ndarray) -> None:
+    def fill(self, t: float, AREF: np.ndarray, active: np.ndarray, times=None) -> None:
         if t == self._t or not self.any:
             return
-        self.rows.run(t, AREF, active)
+        self.rows.run_at(t, times, AREF, active)
         n = self.n_arm
         for k, ref in self.rows.python:
             if active[k]:
-                a, ad, add = ref(t)
+                a, ad, add = ref(t if times is None else float(times[k]))
                 AREF[k, 0:n] = a
                 AREF[k, n : 2 * n] = ad
                 AREF[k, 2 * n : 3 * n] = add
@@ -190,6 +207,17 @@ class MixerRows:
         """(fn, args) with ``fn(*args)`` = :meth:`mix` (arguments bound once)."""
         return mix_rows, (float(dt), bool(lag), CMD, self.P, self.F, self.F_SET, REAL, ROT,
                           active)  # fmt: skip
+
+    def mix_rotors(self, F, CMD, REAL, ROT, dt: float, active, lag: bool = True) -> None:
+        """Rotor thrust commands F (K, n_rot) [N] instead of an allocation
+        (``Mixer.realize``: each clamped to [f_min, f_max]); CMD receives the wrench
+        ``B F`` they ask for, REAL and ROT as :meth:`mix`."""
+        mix_rotor_rows(float(dt), bool(lag), F, CMD, self.P, self.F, self.F_SET, REAL, ROT,
+                       active)  # fmt: skip
+
+    def reset(self, k: int) -> None:
+        """Vehicle k's motors start over (the lag starts at its next allocation)."""
+        self.F_SET[k] = False
 
 
 class DisturbanceRows:
@@ -249,3 +277,19 @@ class DisturbanceRows:
             return
         self._run(t, WEXT, active)
         self._t = t
+
+    def set(self, k: int, disturbance, WEXT: np.ndarray) -> None:
+        """Vehicle k feels ``disturbance`` (or None) from now on; its row is written into
+        WEXT at once (a time-varying one again at the next :meth:`fill`)."""
+        d = self.disturbances[k] = disturbance
+        self.varying[k] = d is not None and d.d_f_accel is not None
+        self.any_varying = any(self.varying)
+        row = None if d is None else d.params(self.masses[k])
+        self.compiled[k] = row is not None or d is None
+        self.python = [j for j in range(len(self.disturbances)) if not self.compiled[j]]
+        self.all_compiled = bool(self.compiled.all())
+        self.P[k] = 0.0 if row is None else row
+        one = np.zeros(len(self.disturbances), dtype=np.bool_)
+        one[k] = True
+        self._run(0.0, WEXT, one)
+        self._t = math.nan
