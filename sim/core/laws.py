@@ -433,6 +433,12 @@ class ActionLaw:
     def project_call(self, XC, active):
         return None if self.base is None else self.base.project_call(XC, active)
 
+    def lyapunov_call(self, XC, Y, REF, TR, OUT, active) -> tuple:
+        """(fn, args) with ``fn(t, *args)`` = :meth:`lyapunov` (the base law's own call)."""
+        if self.base is not None:
+            return self.base.lyapunov_call(XC, Y, REF, TR, OUT, active)
+        return self.lyapunov, (XC, Y, REF, TR, OUT, active)
+
     def lyapunov(self, t, XC, Y, REF, TR, OUT, active) -> None:
         if self.base is not None:
             self.base.lyapunov(t, XC, Y, REF, TR, OUT, active)
