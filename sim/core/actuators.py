@@ -128,17 +128,7 @@ def allocate_row(u, t1, t2, t3, prm, f_cmd, f):
     else:
         for i in range(n):
             f[i] = f_cmd[i]
-    saturated = False
-    for i in range(n):  # clamp (NaN stays NaN, as np.minimum / np.maximum)
-        x = f[i]
-        if x < f_min:
-            x = f_min
-        if x > f_max:
-            x = f_max
-        f[i] = x
-        if x != f_cmd[i]:
-            saturated = True
-    return saturated
+    return clamp_row(prm, f, f_cmd, f)
 
 
 @njit(cache=True)
@@ -151,14 +141,15 @@ def lag_step(f, f_cmd, dt, time_constant_s):
 
 
 @njit(cache=True)
-def realize_row(prm, f_cmd, f):
-    """Rotor thrust commands f_cmd (n) [N] each clamped to [f_min, f_max] into f (n)
-    (``Mixer.realize``, the rotor-thrust input path); returns saturated."""
+def clamp_row(prm, src, f_cmd, f):
+    """f (n) = src (n) [N] each clamped to [f_min, f_max] (NaN stays NaN, as np.minimum /
+    np.maximum); returns saturated, whether any f differs from f_cmd (n). src may be f
+    (the last step of :func:`allocate_row`) or f_cmd (:func:`realize_row`)."""
     n = int(prm[MIX_P_N])
     f_min, f_max = prm[MIX_P_F_MIN], prm[MIX_P_F_MAX]
     saturated = False
     for i in range(n):
-        x = f_cmd[i]
+        x = src[i]
         if x < f_min:
             x = f_min
         if x > f_max:
@@ -167,6 +158,13 @@ def realize_row(prm, f_cmd, f):
         if x != f_cmd[i]:
             saturated = True
     return saturated
+
+
+@njit(cache=True)
+def realize_row(prm, f_cmd, f):
+    """Rotor thrust commands f_cmd (n) [N] each clamped to [f_min, f_max] into f (n)
+    (``Mixer.realize``, the rotor-thrust input path); returns saturated."""
+    return clamp_row(prm, f_cmd, f_cmd, f)
 
 
 @njit(cache=True)
