@@ -11,7 +11,7 @@ Importing ``sim.gym`` registers them (or let Gymnasium import it:
 
 Each id's ``entry_point`` is ``sim.gym.envs.UamEnv`` (one UAM) and its
 ``vector_entry_point`` ``sim.gym.envs.UamVectorEnv`` (N UAMs as ONE batch of the
-engine). Modules: ``tasks`` (the three tasks), ``randomize`` (what each reset draws),
+engine). Modules: ``tasks`` (the three tasks; what each reset draws is ``sim.scenarios.randomize``),
 ``batch`` (``GymBatch``: the engine side), ``kernels`` (actions, observations, reward),
 ``envs`` (the Gymnasium classes), ``episode`` (an episode as a run folder).
 """

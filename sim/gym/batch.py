@@ -35,10 +35,10 @@ from sim.core.laws import ACTION_MODES, ActionArmLaw, ActionLaw, arm_law, vehicl
 from sim.core.loop import Stepper, Timing
 from sim.core.status import RunStatus
 from sim.gym.kernels import REWARD_KEYS, obs_names, obs_size, observe_rows, scale_actions
-from sim.gym.randomize import check_randomization, default_estimates, draw_episode
-from sim.gym.tasks import Task
+from sim.gym.tasks import Task, default_estimates
 from sim.plants.uam import UamClosedLoop
 from sim.scenarios.build import build, initial_state
+from sim.scenarios.randomize import check_randomization, draw_episode
 from uam_pin.errors import ConfigError
 from uam_pin.model import GRAVITY
 
@@ -70,7 +70,7 @@ class GymBatch:
         integrator: ``"euler"`` (semi-implicit, the default) or ``"rk4"``.
         dt: physics step [s]; substeps: physics steps per env-step.
         observe_estimates: append the controller state to the observation (residual).
-        randomize: overrides of the task's randomization (``sim.gym.randomize``).
+        randomize: overrides of the task's randomization (``sim.scenarios.randomize``).
         reward: overrides of :data:`DEFAULT_REWARD`.
         residual_scale: the residual action's share of the wrench-mode scales.
         max_tilt_deg, max_position_m: the divergence bounds that terminate an episode.
@@ -215,7 +215,7 @@ class GymBatch:
     # ---------------------------------------------------------------- episodes
     def reset_env(self, j: int, rng: np.random.Generator, randomize: dict | None = None,
                   gains: dict | None = None, options: dict | None = None) -> None:
-        """Vehicle j starts a new episode drawn from ``rng`` (``sim.gym.randomize``).
+        """Vehicle j starts a new episode drawn from ``rng`` (``sim.scenarios.randomize``).
 
         Args:
             randomize: overrides of this episode's randomization.

@@ -15,7 +15,7 @@ Both take the options of ``GymBatch`` as keyword arguments (``action_mode``,
 ``controller``, ``integrator``, ``randomize``, ``reward``, ...; docs/gym.md), and
 ``reset(seed=..., options=...)`` with the options
 
-- ``randomize``: overrides of the randomization for this reset (``sim.gym.randomize``);
+- ``randomize``: overrides of the randomization for this reset (``sim.scenarios.randomize``);
 - ``controller_gains``, ``controller_options``: the residual controller's gains and
   options from this episode on (a vector env takes one dict for all, or a list of N).
 """

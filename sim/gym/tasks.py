@@ -13,8 +13,11 @@ env id                   scenario                duration  start
                                                            grasped at 29 s, released at 70 s
 =======================  ======================  ========  ================================
 
-plus the initial errors of the episode's randomization (``sim.gym.randomize``). The
-scenario's own disturbance is replaced by the episode's constant one.
+plus the initial errors of the episode's randomization (``sim.scenarios.randomize``). The
+scenario's own disturbance is replaced by the episode's constant one. The ``estimates``
+randomization defaults to ``{"mass_factor0": [0.7, 1.3], "inertia_factor0": [0.6, 1.4]}``
+for ``absc`` and ``absc-modified`` in the residual mode (the initial estimates of Sec. 5.5
+are 0.7 and 0.6), to nothing otherwise (:func:`default_estimates`).
 """
 
 from __future__ import annotations
@@ -23,7 +26,7 @@ from dataclasses import dataclass, field
 
 from uam_pin.errors import ConfigError
 
-__all__ = ["Task", "TASKS", "task_of"]
+__all__ = ["Task", "TASKS", "task_of", "default_estimates"]
 
 
 @dataclass(frozen=True)
@@ -36,7 +39,7 @@ class Task:
         duration_s: the time limit [s] (``max_episode_steps`` = duration / env step).
         start: ``"scenario"`` (the scenario's initial state) or ``"reference"`` (on the
             reference at t = 0: p_d, v_d, psi_d, the arm reference).
-        randomize: the default randomization (``sim.gym.randomize.RANDOMIZATION``).
+        randomize: the default randomization (``sim.scenarios.randomize.RANDOMIZATION``).
     """
 
     env_id: str
@@ -74,6 +77,16 @@ TASKS: dict[str, Task] = {
         "Table 4.4: take off, pick the cube on table 1, place it on table 2",
     ),
 }  # fmt: skip
+
+
+_ADAPTIVE_ESTIMATES = {"mass_factor0": [0.7, 1.3], "inertia_factor0": [0.6, 1.4]}
+
+
+def default_estimates(action_mode: str, controller: str) -> dict:
+    """The default ``estimates`` randomization of an environment (module docstring)."""
+    if action_mode == "residual" and controller in ("absc", "absc-modified"):
+        return {k: list(v) for k, v in _ADAPTIVE_ESTIMATES.items()}
+    return {}
 
 
 def task_of(name: str) -> Task:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -176,6 +176,8 @@ def build(cfg: RunConfig) -> Setup:
     payload, scene = _payload(cfg, uam, reference)
     arm_ctrl, aref = _arm(cfg, uam)
     disturbance = disturbance_for(cfg["disturbance"], uam.total_mass, uam.vehicle_mass)
+    if cfg["disturbance_constants"]:  # the config's constants in place of the named ones
+        disturbance = replace(disturbance, **cfg["disturbance_constants"])
     init = cfg["initial"]
     if "alpha" in init:
         alpha0 = np.asarray(init["alpha"], float)

@@ -19,7 +19,7 @@ from controllers.backstepping_common import FULL_SIMULATOR_GAINS
 from uam_pin.checks import positive, vector
 from uam_pin.errors import ConfigError
 
-__all__ = ["DEFAULTS", "RunConfig", "load_config_file"]
+__all__ = ["DEFAULTS", "DISTURBANCE_CONSTANTS", "RunConfig", "load_config_file"]
 
 #: Every key a run config may have, with its default.
 DEFAULTS: dict[str, Any] = {
@@ -39,6 +39,9 @@ DEFAULTS: dict[str, Any] = {
     "reference": {"kind": "hover", "p_ned": [0.0, 0.0, -1.0], "psi": 0.0},
     "arm_reference": "fixed",
     "disturbance": "none",
+    # the constant force f_ext_ned [N] and torque tau_ext_frd [N m] of eq. 2.5, each 3
+    # numbers, in place of the named disturbance's (its time-varying parts stay)
+    "disturbance_constants": {},
     "motor_time_constant": 0.0,  # [s]; 0 = ideal motors
     "gains": {},
     "controller_options": {},
@@ -58,6 +61,8 @@ DEFAULTS: dict[str, Any] = {
     "settle_time": 10.0,  # [s] start of the "after settle" metrics
 }
 
+#: The keys of ``disturbance_constants``: the constant force [N] NED and torque [N m] FRD.
+DISTURBANCE_CONSTANTS = ("f_ext_ned", "tau_ext_frd")
 _MODES = ("sampled", "continuous")
 _INTEGRATORS = ("rk4", "euler")
 
@@ -146,6 +151,16 @@ class RunConfig(dict):
         for key in ("controller", "vehicle", "arm", "scenario", "arm_reference", "disturbance"):
             if not isinstance(self[key], str):
                 raise ConfigError(f"{source}: {key} must be a string, got {self[key]!r}")
+        constants = self["disturbance_constants"]
+        unknown = sorted(set(constants) - set(DISTURBANCE_CONSTANTS))
+        if unknown:
+            raise ConfigError(
+                f"{source}: disturbance_constants has unknown key(s) {unknown}; known: "
+                f"{', '.join(DISTURBANCE_CONSTANTS)}"
+            )
+        for key in constants:
+            constants[key] = vector(f"{source}: disturbance_constants.{key}", constants[key], 3,
+                                    error=ConfigError).tolist()  # fmt: skip
         if not isinstance(self["reference"], dict) or "kind" not in self["reference"]:
             raise ConfigError(f"{source}: reference must be a table with a 'kind'")
 

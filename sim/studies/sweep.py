@@ -128,6 +128,7 @@ _TABLE_KEYS = (
     "reference",
     "mount",
     "payload",
+    "disturbance_constants",
 )
 _DISTRIBUTIONS = ("uniform", "loguniform", "normal", "choice")
 _SPEC_SECTIONS = ("sweep", "base", "grid", "random", "success", "controllers")

@@ -7,7 +7,9 @@ import math
 import numpy as np
 import pytest
 
+from sim.app.run import resolve_config
 from sim.core.disturbances import Disturbance, disturbance_for, mass_factor_eq_4_30, triangular_d_f
+from sim.scenarios.build import build
 from uam_pin.errors import ConfigError
 
 M_TOTAL, M_VEHICLE = 1.8, 1.6  # thesis vehicle 1.6 kg + two 0.1 kg links
@@ -97,3 +99,17 @@ def test_bad_inputs():
         Disturbance(f_ext_ned=[1.0, float("inf"), 0.0])
     with pytest.raises(ConfigError, match="exceeds"):
         Disturbance(mass_factor=mass_factor_eq_4_30, total_mass=1.0, vehicle_mass=2.0)
+
+
+def test_config_disturbance_constants_replace_the_named_ones():
+    """``disturbance_constants`` sets eq. 2.5's constants; the named kind keeps its d_f(t)."""
+    cfg = resolve_config("hover", {"disturbance": "eq4.29", "duration": 0.1}, None,
+                         {"disturbance_constants": {"f_ext_ned": [0.1, -0.2, 0.3]}})  # fmt: skip
+    d = build(cfg).case.disturbance
+    np.testing.assert_array_equal(d.f_ext_ned, [0.1, -0.2, 0.3])
+    np.testing.assert_array_equal(d.tau_ext_frd, [0.0, 0.0, 0.0])  # eq4.29 has none
+    assert d.d_f_accel is triangular_d_f
+    assert "disturbance_constants" in cfg.to_toml()
+    for bad, key in (({"f": [0, 0, 0]}, "unknown"), ({"tau_ext_frd": [1, 2]}, "tau_ext_frd")):
+        with pytest.raises(ConfigError, match=key):
+            resolve_config("hover", {}, None, {"disturbance_constants": bad})

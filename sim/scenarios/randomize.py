@@ -1,7 +1,10 @@
-"""What changes from one episode to the next: the randomization options and their draws.
+"""What changes from one seeded variation of a scenario to the next: the randomization
+options and their draws.
 
-An environment draws each episode at ``reset`` from its own generator
-(``env.np_random``, seeded by ``reset(seed=...)`` as Gymnasium defines), in this fixed
+Two users draw from here: a Gymnasium environment draws each episode at ``reset`` from
+its own generator (``env.np_random``, seeded by ``reset(seed=...)`` as Gymnasium
+defines; ``sim.gym``), and ``uam run SCENARIO --batch N`` draws each case from a
+generator of its own seed (``sim.studies.seeded_batch``). A draw takes, in this fixed
 order, component by component, ``rng.uniform(lo, hi)``:
 
 ===================  ====  ====================================================  ========
@@ -18,7 +21,7 @@ key                  size  meaning                                              
                            episode; PickPlace: the cube's mass
 ``estimates``        -     controller options drawn per episode, by name, e.g.   -
                            ``{"mass_factor0": [0.7, 1.3]}`` (a_hat(0) of ABSC):
-                           the initial estimates of the residual mode's law
+                           the initial estimates of the law
 ===================  ====  ====================================================  ========
 
 A range is a number h (uniform in [-h, h] on every component), a pair ``[lo, hi]`` (the
@@ -28,10 +31,8 @@ holds nothing (Hover, Figure8) or the Table 4.2 cube (PickPlace). Every key is a
 drawn (a zero range draws zeros), so changing one range leaves the draws of the others
 as they were; ``estimates`` come last, in the order of their names.
 
-The defaults are the task's (``sim.gym.tasks``); ``estimates`` defaults to
-``{"mass_factor0": [0.7, 1.3], "inertia_factor0": [0.6, 1.4]}`` for ``absc`` and
-``absc-modified`` in the residual mode (the initial estimates of Sec. 5.5 are 0.7 and
-0.6), to nothing otherwise.
+The ranges are the caller's: an environment's task (``sim.gym.tasks``), or the
+documented ranges of a seeded batch (``sim.studies.seeded_batch``).
 """
 
 from __future__ import annotations
@@ -43,8 +44,7 @@ import numpy as np
 
 from uam_pin.errors import ConfigError
 
-__all__ = ["RANDOMIZATION", "Episode", "check_randomization", "draw_episode",
-           "default_estimates"]  # fmt: skip
+__all__ = ["RANDOMIZATION", "Episode", "check_randomization", "draw_episode"]
 
 #: Randomization keys -> their size ("n": one per arm joint).
 RANDOMIZATION = {
@@ -60,12 +60,11 @@ RANDOMIZATION = {
 }
 _VECTORS = ("p_ned_m", "v_ned_m_s", "eta_rad", "omega_frd_rad_s", "alpha_rad", "f_ext_ned_n",
             "tau_ext_frd_n_m")  # fmt: skip
-_ADAPTIVE_ESTIMATES = {"mass_factor0": [0.7, 1.3], "inertia_factor0": [0.6, 1.4]}
 
 
 @dataclass
 class Episode:
-    """One episode's draws (module docstring)."""
+    """One draw: an episode's or a case's (module docstring)."""
 
     p_ned_m: np.ndarray
     v_ned_m_s: np.ndarray
@@ -76,13 +75,6 @@ class Episode:
     tau_ext_frd_n_m: np.ndarray
     payload_mass_kg: float | None
     estimates: dict = field(default_factory=dict)
-
-
-def default_estimates(action_mode: str, controller: str) -> dict:
-    """The default ``estimates`` randomization (module docstring)."""
-    if action_mode == "residual" and controller in ("absc", "absc-modified"):
-        return {k: list(v) for k, v in _ADAPTIVE_ESTIMATES.items()}
-    return {}
 
 
 def _number(x) -> bool:
