@@ -8,10 +8,11 @@ import tomllib
 from pathlib import Path
 
 from controllers import CONTROLLERS
-from sim.app.run import execute, resolve_config
+from sim.app.run import default_out_dir, execute, resolve_config
 from sim.core.status import RunStatus
 from sim.io.run_folder import load_run
 from sim.scenarios.registry import scenario_lines
+from sim.studies.seeded_batch import check_batch_size, run_seeded_batch
 from sim.viz.live import LiveView
 from uam_pin.errors import ConfigError
 
@@ -63,7 +64,9 @@ def _register_run(sub) -> None:
     )
     p.add_argument("--integrator", choices=("rk4", "euler"), help="default: rk4")
     p.add_argument("--disturbance", help="none, ch4, ch5, eq4.29, eq4.30, eq4.29+4.30")
-    p.add_argument("--seed", type=int, help="random seed (default: 0)")
+    p.add_argument(
+        "--seed", type=int, help="random seed; with --batch the batch's seed (default: 0)"
+    )
     p.add_argument("--out", help="run folder (default: runs/<scenario>-<controller>-<arm>-<time>)")
     p.add_argument("--config", help="TOML config file (e.g. a run's config.toml)")
     p.add_argument("--no-plots", action="store_true", help="skip plots/")
@@ -90,6 +93,18 @@ def _register_run(sub) -> None:
         metavar="KEY=VALUE",
         help="override any config key, TOML value, dotted for tables "
         "(e.g. --set ibvs.noise='\"none\"' --set gains.k_x=20 --set initial.p_ned=[0,0,-2])",
+    )
+    p.add_argument(
+        "--batch",
+        type=int,
+        metavar="N",
+        help="fly N seeded variations of the scenario as one lockstep batch (initial "
+        "position and attitude errors, disturbance constants, initial estimates; --set fixes "
+        "any of them) into OUT/case-000 ... and OUT/batch.csv; --seed is the batch's seed",
+    )
+    p.add_argument("--plots", action="store_true", help="with --batch: write each case's plots/")
+    p.add_argument(
+        "--replay", action="store_true", help="with --batch: write each case's replay.html"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
@@ -156,6 +171,8 @@ def _cmd_run(args) -> int:
         overrides["thrust_check"] = False
     if args.dt is not None and args.control_dt is None and args.config is None:
         overrides["control_dt"] = max(args.dt, 0.001)
+    if args.batch is not None:
+        return _cmd_run_batch(args, overrides)
     cfg = resolve_config(args.scenario, overrides, args.config, _parse_sets(args.set))
     live = None
     if args.live or args.live_fast:
@@ -174,6 +191,27 @@ def _cmd_run(args) -> int:
     if outcome.signum:
         return 128 + outcome.signum  # 130 for SIGINT, 143 for SIGTERM, as a shell reports it
     return 0 if outcome.status == RunStatus.COMPLETED else 1
+
+
+def _cmd_run_batch(args, overrides: dict) -> int:
+    """``uam run SCENARIO --batch N``: every bad input is refused before anything is written."""
+    check_batch_size(args.batch)
+    for flag, given in (("--config", args.config), ("--live", args.live),
+                        ("--live-fast", args.live_fast)):  # fmt: skip
+        if given:
+            raise ConfigError(
+                f"--batch: cannot be combined with {flag} (a batch varies a scenario; "
+                "fly a case's config.toml alone with `uam run --config`)"
+            )
+    sets = _parse_sets(args.set)
+    cfg = resolve_config(args.scenario, overrides, None, sets)
+    out = Path(args.out) if args.out else default_out_dir(cfg)
+    result = run_seeded_batch(cfg, args.batch, cfg["seed"], out, sets=sets, plots=args.plots,
+                              replay=args.replay, progress=not args.quiet)  # fmt: skip
+    print(result.summary_line())
+    if result.signum:
+        return 128 + result.signum
+    return 0 if all(s == RunStatus.COMPLETED for s in result.statuses) else 1
 
 
 def _register_show(sub) -> None:

@@ -29,7 +29,8 @@ from sim.io.plots import pyplot, save_figure
 from sim.io.run_folder import write_atomic
 from sim.studies.status import CaseStatus
 
-__all__ = ["flat_row", "write_table", "read_table", "axis_groups", "write_outputs"]
+__all__ = ["flat_params", "flat_row", "write_table", "write_rows", "read_table", "axis_groups",
+           "write_outputs"]  # fmt: skip
 
 _TIME_RE = re.compile(r"t = [-+0-9.e]+ s")
 _FIXED = ("index", "case_id", "controller", "sample", "seed")
@@ -47,17 +48,25 @@ def _is_vector(value) -> bool:
     )
 
 
-def flat_row(record: dict, axis_keys: list[str]) -> dict:
-    """The CSV row of a case record (parameters flattened, metrics as columns)."""
-    row = {k: record.get(k) for k in _FIXED}
-    for key in axis_keys:
-        value = record["params"].get(key)
+def flat_params(params: dict, keys: list[str]) -> dict:
+    """Parameters as CSV columns: a vector ``key`` as ``key.0``, ``key.1``, ... and
+    ``key.norm``, anything else as ``key`` (None where a case has no such parameter)."""
+    row: dict = {}
+    for key in keys:
+        value = params.get(key)
         if _is_vector(value):
             for i, v in enumerate(value):
                 row[f"{key}.{i}"] = v
             row[f"{key}.norm"] = float(np.linalg.norm(value))
         else:
             row[key] = value
+    return row
+
+
+def flat_row(record: dict, axis_keys: list[str]) -> dict:
+    """The CSV row of a case record (parameters flattened, metrics as columns)."""
+    row = {k: record.get(k) for k in _FIXED}
+    row.update(flat_params(record["params"], axis_keys))
     for key in _TAIL:
         row[key] = record.get(key)
     for key, value in sorted(record.get("metrics", {}).items()):
@@ -67,7 +76,12 @@ def flat_row(record: dict, axis_keys: list[str]) -> dict:
 
 def write_table(records: list[dict], axis_keys: list[str], path: Path) -> Path:
     """Write ``cases.csv`` (empty cells for parameters a case does not have)."""
-    rows = [flat_row(r, axis_keys) for r in records]
+    return write_rows([flat_row(r, axis_keys) for r in records], path)
+
+
+def write_rows(rows: list[dict], path: Path) -> Path:
+    """Write a CSV table of dict rows, atomically: the columns in order of first
+    appearance, an empty cell where a row has no value (or None)."""
     columns: list[str] = []
     for row in rows:
         for key in row:
