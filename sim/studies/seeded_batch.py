@@ -142,17 +142,24 @@ class SeededBatch:
 
     @property
     def per_vehicle_step_us(self) -> float:
-        """The engine's wall time over N cases x steps [us]."""
+        """The process's CPU time over N cases x steps [us] (as ``uam bench`` counts a
+        vehicle-step; building the cases and writing their folders included)."""
+        return 1e6 * self.cpu_time_s / max(1, len(self.cases) * self.steps)
+
+    @property
+    def engine_per_vehicle_step_us(self) -> float:
+        """The engine's wall time over N cases x steps [us] (the loop alone; a loaded
+        machine inflates it)."""
         return 1e6 * self.engine_wall_time_s / max(1, len(self.cases) * self.steps)
 
     def summary_line(self) -> str:
         n = len(self.cases)
         counts = ", ".join(f"{v} {k}" for k, v in self.counts.items())
         return (
-            f"{n} case{'s' if n != 1 else ''}: {counts}; wall {self.wall_time_s:.1f} s "
-            f"(CPU {self.cpu_time_s:.1f} s), of which the engine {self.engine_wall_time_s:.2f} s:"
-            f" {self.per_vehicle_step_us:.1f} us per vehicle-step ({n} x {self.steps} steps)"
-            f" -> {self.table or self.out_dir}"
+            f"{n} case{'s' if n != 1 else ''}: {counts}; wall {self.wall_time_s:.1f} s, CPU "
+            f"{self.cpu_time_s:.1f} s: {self.per_vehicle_step_us:.1f} us CPU per vehicle-step"
+            f" ({n} x {self.steps} steps; the loop alone {self.engine_wall_time_s:.2f} s wall,"
+            f" {self.engine_per_vehicle_step_us:.1f} us) -> {self.table or self.out_dir}"
         )
 
 
