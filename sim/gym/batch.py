@@ -31,6 +31,7 @@ import numpy as np
 from controllers import CONTROLLERS, make_controller
 from sim.app.run import resolve_config
 from sim.core.disturbances import Disturbance
+from sim.core.interrupt import STOP
 from sim.core.laws import ACTION_MODES, ActionArmLaw, ActionLaw, arm_law, vehicle_law
 from sim.core.loop import Stepper, Timing
 from sim.core.status import RunStatus
@@ -155,6 +156,9 @@ class GymBatch:
             control_dt=self.dt * ctrl_every, record_truth=False, n_threads=n_threads, law=law,
             arm_law=arm,
         )  # fmt: skip
+        # a learning loop installs no signal handler (Ctrl-C is the user's
+        # KeyboardInterrupt); a stop request left by an earlier run must not end it
+        STOP.clear()
         self.stepper = Stepper(self.system, Timing(self.dt, _FOREVER, ctrl_every, out_every))
         self._init_spaces()
         self.n_xc = self.system.XC.shape[1] if observe_estimates else 0

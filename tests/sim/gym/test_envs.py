@@ -3,6 +3,7 @@ a vector env's sub-envs with single envs, options, episodes as run folders."""
 
 from __future__ import annotations
 
+import signal
 import warnings
 
 import gymnasium
@@ -12,6 +13,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.vector import AutoresetMode
 
 import sim.gym
+from sim.core.interrupt import STOP
 from sim.gym import ENV_IDS, UamEnv, UamVectorEnv
 from sim.gym.kernels import O_ARM, O_E_P, O_E_PSI, O_P
 from sim.io.run_folder import load_run
@@ -235,3 +237,25 @@ def test_pick_and_place_grasps_on_each_vehicles_own_clock():
     assert [e["event"] for e in log[0]] == ["grasp"] and log[0][0]["t"] == pytest.approx(29.0)
     assert log[1] == []
     assert sim.gym.GymBatch is not None
+
+
+def test_a_stop_request_left_by_an_earlier_run_does_not_freeze_an_env():
+    """A run interrupted in this process leaves STOP set (the CLI reads its signum);
+    an env built afterwards must still fly."""
+    zero = np.zeros((1, 4), np.float32)
+
+    def rollout():
+        envs = UamVectorEnv(1, "Hover")
+        envs.reset(seed=3)
+        for _ in range(5):
+            obs, *_ = envs.step(zero)
+        return obs
+
+    clean = rollout()
+    STOP.request(signal.SIGINT)
+    try:
+        after_stop = rollout()
+    finally:
+        STOP.clear()
+    np.testing.assert_array_equal(after_stop, clean)
+    assert not np.array_equal(clean[0, O_P], np.zeros(3))
