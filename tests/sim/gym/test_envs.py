@@ -242,11 +242,10 @@ def test_pick_and_place_grasps_on_each_vehicles_own_clock():
 def test_a_stop_request_left_by_an_earlier_run_does_not_freeze_an_env():
     """A run interrupted in this process leaves STOP set (the CLI reads its signum);
     an env built afterwards must still fly."""
-    zero = np.zeros((1, 4), np.float32)
-
     def rollout():
         envs = UamVectorEnv(1, "Hover")
         envs.reset(seed=3)
+        zero = np.zeros(envs.action_space.shape, np.float32)
         for _ in range(5):
             obs, *_ = envs.step(zero)
         return obs
