@@ -26,7 +26,9 @@ def register(sub) -> None:
         "as microseconds, ratio to a bare pin.aba call of the same run, and real-time factor "
         "at 1 kHz; the cost per vehicle-step of K vehicles in one lockstep batch (K = 1 .. "
         "1024, absc-modified and geometric, RK4 with and without truth, Euler, 2 threads); "
-        "plus the start-up time of `uam run hover --duration 1`, warm and cold.",
+        "the env-steps per CPU second of the vector env uam-pin/Figure8-v0 "
+        "(N = 256, 10 x 1 ms per env-step); the start-up time of `uam run hover "
+        "--duration 1`, warm and cold.",
     )
     p.add_argument("--quick", action="store_true", help="fewer steps and repetitions")
     p.add_argument("--out", default="bench.json", help="JSON output file (default: bench.json)")
@@ -35,6 +37,7 @@ def register(sub) -> None:
     p.add_argument("--no-batch", action="store_true", help="skip the batch measurements")
     p.add_argument("--batch-sizes", default=",".join(str(k) for k in BATCH_SIZES),
                    help="comma-separated batch sizes K (default: %(default)s)")  # fmt: skip
+    p.add_argument("--no-gym", action="store_true", help="skip the vector-env throughput")
     p.add_argument("--markdown", action="store_true", help="also print a markdown table")
     p.set_defaults(func=_cmd_bench)
 
@@ -50,7 +53,8 @@ def _cmd_bench(args) -> int:
     if not sizes or min(sizes) < 1:
         raise ConfigError(f"--batch-sizes: each K must be >= 1, got {args.batch_sizes!r}")
     result = run_bench(quick=args.quick, controllers=controllers, startup=not args.no_startup,
-                       batch=not args.no_batch, batch_sizes=sizes)  # fmt: skip
+                       batch=not args.no_batch, batch_sizes=sizes,
+                       gym=not args.no_gym)  # fmt: skip
     out = write_bench(result, Path(args.out))
     if args.markdown:
         print(markdown_table(result))

@@ -29,6 +29,7 @@ multiple of dt, like ``ctrl_every``), before the law that reads them.
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -36,7 +37,8 @@ import pinocchio as pin
 
 from sim.core.actuators import mix_rows
 from sim.core.integrators import rk4_prepare, stage_h, z_euler, z_finish, z_prepare
-from sim.core.laws import arm_law, vehicle_law
+from sim.core.laws import arm_law as arm_law_of
+from sim.core.laws import vehicle_law
 from sim.core.loop import Timing, run_loop
 from sim.core.providers import ArmReferenceRows, DisturbanceRows, MixerRows, ReferenceRows
 from sim.core.recorder import Field, Recorder
@@ -55,6 +57,7 @@ from sim.plants.multibody import (
     stage_kernel,
     tau_row,
 )
+from uam_pin.errors import InputError
 from uam_pin.frames import state_rows_from_pin
 from uam_pin.jit import bound, njit
 from uam_pin.model import MASS_ROW_SIZE
@@ -281,7 +284,8 @@ class UamClosedLoop:
     """
 
     def __init__(self, cases: list[UamCase], timing, *, mode="sampled", integrator="rk4",
-                 control_dt=None, record_truth=True, n_threads=1):  # fmt: skip
+                 control_dt=None, record_truth=True, n_threads=1, law=None,
+                 arm_law=None):  # fmt: skip
         self.cases = cases
         self.K = K = len(cases)
         self.timing = timing
@@ -295,9 +299,10 @@ class UamClosedLoop:
                         for c in cases]  # fmt: skip
         self.plant = p = MultibodyPlant([c.uam for c in cases], mass_factors, n_threads)
         nq, nv, n_arm = p.nq, p.nv, p.n_arm
-        self.law = vehicle_law([c.controller for c in cases])
+        self.law = law if law is not None else vehicle_law([c.controller for c in cases])
         self.needs_truth = self.law.needs_truth
-        self.arm = arm_law([c.arm_controller if n_arm else None for c in cases], n_arm)
+        self.arm = arm_law if arm_law is not None else arm_law_of(
+            [c.arm_controller if n_arm else None for c in cases], n_arm)
         self.refs = ReferenceRows([c.reference for c in cases])
         self.arefs = ArmReferenceRows([c.arm_reference for c in cases], n_arm)
         self.mixer = MixerRows([c.mixer for c in cases], [c.motor_time_constant for c in cases])
@@ -419,9 +424,12 @@ class UamClosedLoop:
             args = (self.Q, *chain, self.FRAME, mask)
             self._fk_calls.append((bound(frame_rows, *args), args, members))
         self.has_events = bool(self._schedule)
+        #: rotor thrust commands (K, n_rot) [N] that replace the allocation, or None
+        self._rotors = getattr(self.law, "rotors", None)
         # the sampled control step of a batch without an oracle, its calls in a row
         self._plan = None
-        if not self.continuous and not self.needs_truth and self._ref_call is not None and (
+        plain = self._rotors is None and not self.continuous and not self.needs_truth
+        if plain and self._ref_call is not None and (
             self._aref_call is not None or not self.arefs.any
         ):
             aref = self._aref_call or (None, ())
@@ -434,6 +442,10 @@ class UamClosedLoop:
                 self.VS, self.XC, self.BOUNDS, self.CODE, self.Y, self.active)  # fmt: skip
         self._y_fresh = False  # Y holds the rows of (Q, V) (finish_observe)
         self.dist.fill(0.0, self.WEXT, self.active)  # the constant wrenches, once
+        #: the step at which each vehicle's episode began (``restart``); None: all at 0
+        self.EPOCH: np.ndarray | None = None
+        self._clock = z(K)
+        self._every = np.ones(K, dtype=np.bool_)
 
     # ---------------------------------------------------------------- pieces
     def _accel(self, t, Q, V) -> None:
@@ -453,22 +465,41 @@ class UamClosedLoop:
         self.dist.fill(t, self.WEXT, self.active)
         self.plant.truth(self.Q, self.V, A, self.WEXT, TR, self.MASS, self.RNEA, self.active)
 
-    def _references(self, t) -> None:
-        """REF and AREF at t (one bound kernel each when the batch has one of each)."""
-        if self._ref_call is not None:
+    def _times(self, t: float):
+        """Each vehicle's episode time at the loop's t = k dt, (k - EPOCH) dt (the bits of
+        a fresh run's k' dt), or None while no vehicle restarted."""
+        if self.EPOCH is None:
+            return None
+        np.multiply(int(round(t / self.dt)) - self.EPOCH, self.dt, out=self._clock)
+        return self._clock
+
+    def _references(self, t, active) -> None:
+        """REF and AREF at t (one bound kernel each when the batch has one of each and no
+        vehicle restarted), each vehicle at its own episode time (``_times``)."""
+        times = self._times(t)
+        if self._ref_call is not None and times is None and active is self.active:
             fn, args = self._ref_call
             fn(t, *args)
         else:
-            self.refs.fill(t, self.REF, self.active)
-        if self._aref_call is not None:
+            self.refs.fill(t, self.REF, active, times)
+        if self._aref_call is not None and times is None and active is self.active:
             fn, args = self._aref_call
             fn(t, *args)
         elif self.arefs.any:
-            self.arefs.fill(t, self.AREF, self.active)
+            self.arefs.fill(t, self.AREF, active, times)
 
     def _observe(self, t, Q, V) -> None:
         state_rows_from_pin(Q, V, self.Y, self.active)
-        self._references(t)
+        self._references(t, self.active)
+
+    def observe(self, t: float) -> None:
+        """Y, REF and AREF of every vehicle's present state (Q, V) at t, running or frozen
+        (what a learning environment observes between two ``Stepper.advance``)."""
+        every = self._every
+        state_rows_from_pin(self.Q, self.V, self.Y, every)
+        self._references(t, every)  # the control step at t reuses these rows
+        self._y_t = t
+        self._y_fresh = False
 
     def _law_pair(self, Q, V, XC, XA, TR) -> tuple:
         """The vehicle and arm law calls on these arrays, bound once per combination."""
@@ -487,7 +518,11 @@ class UamClosedLoop:
         fv, av, fa, aa = self._law_pair(Q, V, XC, XA, TR)
         fv(t, *av)
         fa(t, *aa)
-        self.mixer.mix(self.CMD, self.REAL, self.ROT, self.control_dt, self.active, lag)
+        if self._rotors is None:
+            self.mixer.mix(self.CMD, self.REAL, self.ROT, self.control_dt, self.active, lag)
+        else:
+            self.mixer.mix_rotors(self._rotors, self.CMD, self.REAL, self.ROT, self.control_dt,
+                                  self.active, lag)  # fmt: skip
 
     # ---------------------------------------------------------------- the loop's calls
     def events(self, k: int, t: float) -> None:
@@ -498,10 +533,11 @@ class UamClosedLoop:
         for j, kind in todo:
             if not self.active[j]:
                 continue
+            tj = t if self.EPOCH is None else (k - int(self.EPOCH[j])) * self.dt  # its clock
             if kind == "grasp" and not self.held[j]:
-                self.grasp(j, t)
+                self.grasp(j, tj)
             elif kind == "release" and self.held[j]:
-                self.release(j, t)
+                self.release(j, tj)
         self._y_t, self._stage1, self._y_fresh = math.nan, False, False
 
     def control(self, t: float, update: bool) -> None:
@@ -527,7 +563,7 @@ class UamClosedLoop:
         active = self.active
         fn, args = self._rows_call
         fn(*args)
-        self._references(t)
+        self._references(t, active)
         self._y_t = t
         TR = self.TR_last
         if self.needs_truth:
@@ -545,19 +581,28 @@ class UamClosedLoop:
             if self.needs_truth:
                 self.IN_CTRL[:] = self.IN  # the stages overwrite the inputs
             return
-        fv, av, fa, aa = self._law_pair(self.Q, self.V, self.XC, self.XA, TR)
-        fv(t, *av)
-        fa(t, *aa)
-        fn, args = self._actuate_call  # mixer, and the Euler step with update
-        fn(update, *args)
+        if self._rotors is None:
+            fv, av, fa, aa = self._law_pair(self.Q, self.V, self.XC, self.XA, TR)
+            fv(t, *av)
+            fa(t, *aa)
+            fn, args = self._actuate_call  # mixer, and the Euler step with update
+            fn(update, *args)
+        else:  # rotor thrust commands (sim.gym's rotor action mode)
+            self._laws(t, self.Q, self.V, self.XC, self.XA, TR, True)
+            if update:
+                sampled_update(self.control_dt, self.XC, self.XCD, self.XA, self.XAD, self.Q,
+                               self.IN, self.TAU, self.active)  # fmt: skip
         if update:
             self._tau1 = not self._tv  # TAU holds the stage-1 force (inputs of now)
             for fn, args in self._projections:
                 fn(t, *args)
 
     def record(self, t: float) -> None:
-        """One recorded sample of every active vehicle (with a(t) and the truth)."""
+        """One recorded sample of every active vehicle (with a(t) and the truth); nothing
+        once the recording is full (a restarted vehicle's episode that runs longer)."""
         active = self.active
+        if self.recorder.i >= self.recorder.n_out:
+            return
         if self._y_t != t:
             self._observe(t, self.Q, self.V)
             self._y_t = t
@@ -667,6 +712,78 @@ class UamClosedLoop:
 
     def live_extras(self) -> dict:
         return {"thrust": float(self.IN[0, IN_CMD])}
+
+    # ---------------------------------------------------------------- restart
+    def restart(self, j: int, k: int, q0, v0, *, controller=None, disturbance=None,
+                payload=None, held_mass=None) -> None:  # fmt: skip
+        """Vehicle j starts a new episode at step k of the running batch (a learning
+        environment's reset; ``sim.core.loop.Stepper.restart`` revives it in the loop).
+
+        From then on its references, arm references and payload events run on its own
+        clock, (k' - k) dt at step k' (``_times``), so the episode is bitwise a fresh run
+        of that vehicle. Its state is (q0, v0), its controller state the controller's
+        ``x0()``, its arm controller's too, its motors start over and any held mass is
+        let go.
+
+        Args:
+            controller: a new vehicle controller of the same kind (other gains, initial
+                estimates), or None to keep the present one.
+            disturbance: a constant ``sim.core.disturbances.Disturbance`` (or None: keep).
+            payload: new ``PayloadEvents`` for a vehicle that has a payload (another
+                cube mass), or None to keep.
+            held_mass: (mass [kg], inertia about its centre (3, 3) [kg m^2], centre (3,)
+                [m] in the end-effector frame) held from the start, or None.
+
+        Raises:
+            InputError: continuous mode, a time-varying disturbance or model (their
+                time is the batch's, not the vehicle's), or a payload on a vehicle that
+                has none.
+        """
+        c = self.cases[j]
+        if self.continuous:
+            raise InputError("restart: a vehicle restarts in sampled mode only")
+        if disturbance is not None:
+            self.dist.set(j, disturbance, self.WEXT)
+        if self.dist.varying[j] or self.plant.mass_factors[j] is not None:
+            raise InputError("restart: the vehicle's disturbance varies with time; a "
+                             "restarted vehicle takes constant disturbances")  # fmt: skip
+        if payload is not None:
+            if c.payload is None:
+                raise InputError("restart: payload given for a vehicle without one")
+            c.payload = payload
+        if self.EPOCH is None:
+            self.EPOCH = np.zeros(self.K, dtype=np.int64)
+        self.EPOCH[j] = k
+        self.Q[j], self.V[j] = q0, v0
+        if controller is not None:
+            self.law.set_controller(j, controller)
+        self.XC[j] = self.law.x0_row(j)
+        self.XA[j] = self.arm.x0_row(j)
+        self.mixer.reset(j)
+        self.plant.detach(j)
+        self.held[j] = False
+        mass = self._mass0[j]
+        if held_mass is not None and self._ee[j] is not None:
+            m, inertia, com = held_mass
+            self.plant.attach(j, float(m), inertia, com, self._ee[j])
+            mass += float(m)
+        self.dist.set_mass(j, mass)
+        if c.payload is not None:
+            self._rest[j] = np.array(c.payload.start_pose_world, float)
+            self._schedule = {ks: [e for e in todo if e[0] != j]
+                              for ks, todo in self._schedule.items()}  # fmt: skip
+            for kind, te in (("grasp", c.payload.grasp_time), ("release", c.payload.release_time)):
+                ks = _event_step(float(te), self.dt, sys.maxsize)
+                if ks is not None:
+                    self._schedule.setdefault(k + ks, []).append((j, kind))
+        self._events[j] = []
+        self.TR_last[j] = np.nan
+        self.has_last[j] = False
+        self.CODE[j] = 0
+        self.refs.invalidate()
+        self.arefs.invalidate()
+        self._y_t, self._stage1, self._tau1, self._y_fresh = math.nan, False, False, False
+        self._plan = None  # its references run on its own clock from now on (_references)
 
     # ---------------------------------------------------------------- payload, kinematics
     def _held_pose(self, j: int, oMf) -> np.ndarray:
