@@ -27,6 +27,7 @@ def render() -> str:
         title = title.lstrip("# ").strip()
         toc.append(f"[{title}](#{name})")
         body = "\n".join("#" + line if line.startswith("#") else line for line in body.splitlines())
+        body = body.replace("](../", "](")  # links relative to docs/errata/ -> to docs/
         parts.append(f'<a id="{name}"></a>\n\n## {title}\n{body}\n')
     return HEADER.format(toc=" · ".join(toc)) + "\n" + "\n".join(parts)
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from sim.cli.run import parse_sets
 from sim.core.status import RunStatus
 from sim.studies.compare import (
     DEFAULT_CONTROLLERS,
@@ -10,6 +11,7 @@ from sim.studies.compare import (
     run_comparison,
     summary_lines,
 )
+from uam_pin.errors import ConfigError
 
 __all__ = ["register"]
 
@@ -45,12 +47,33 @@ def register(sub) -> None:
         "thesis vehicle's yaw authority (docs/compare.md)",
     )
     p.add_argument("--seed", type=int, help="random seed (default: 0)")
+    p.add_argument(
+        "--set", action="append", default=[], metavar="KEY=VALUE",
+        help="a config key for every case, as `uam run --set` (e.g. --set "
+        "'actuators=\"ideal\"')",
+    )
+    p.add_argument(
+        "--set-for", action="append", default=[], metavar="CONTROLLER:KEY=VALUE",
+        help="a config key for one controller's case only (e.g. --set-for "
+        "ioabsc:controller_options.thesis_exact=true --set-for absc-modified:gains.lambda=3)",
+    )
     p.add_argument("--jobs", type=int, help="worker processes (default: min(cases, CPUs))")
     p.add_argument("--out", help="folder (default: runs/compare-<scenario>-<disturbance>-<time>)")
     p.add_argument("--no-plots", action="store_true", help="skip each case's plots/")
     p.add_argument("--replay", action="store_true", help="write each case's replay.html")
     p.add_argument("--quiet", action="store_true", help="only the final table")
     p.set_defaults(func=_cmd_compare)
+
+
+def _per_controller(items: list[str]) -> dict[str, dict]:
+    """``--set-for NAME:KEY=VALUE`` -> {NAME: {KEY: VALUE}} (VALUE as ``--set``)."""
+    by_name: dict[str, list[str]] = {}
+    for item in items:
+        name, sep, rest = item.partition(":")
+        if not sep or not name.strip() or "=" not in rest:
+            raise ConfigError(f"--set-for {item!r}: expected CONTROLLER:KEY=VALUE")
+        by_name.setdefault(name.strip(), []).append(rest)
+    return {name: parse_sets(rest) for name, rest in by_name.items()}
 
 
 def _cmd_compare(args) -> int:
@@ -62,6 +85,8 @@ def _cmd_compare(args) -> int:
         duration=args.duration,
         disturbance=args.disturbance,
         overrides=overrides,
+        sets=parse_sets(args.set),
+        per_controller=_per_controller(args.set_for),
         jobs=args.jobs,
         out_dir=args.out,
         plots=not args.no_plots,

@@ -15,7 +15,7 @@ from sim.scenarios.registry import scenario_lines
 from sim.viz.live import LiveView
 from uam_pin.errors import ConfigError
 
-__all__ = ["register"]
+__all__ = ["register", "parse_sets"]
 
 
 def register(sub) -> None:
@@ -46,7 +46,9 @@ def _register_run(sub) -> None:
     )
     p.add_argument("scenario", nargs="?", help="scenario name (default: the config's, or hover)")
     p.add_argument(
-        "--controller", help=f"vehicle controller: {', '.join(CONTROLLERS)} (default: geometric)"
+        "--controller", help=f"vehicle controller: {', '.join(CONTROLLERS)} (default: the "
+        "scenario's: ioabsc for the Ch. 4 scenarios, as the thesis flew them; geometric for "
+        "hover)"
     )
     p.add_argument(
         "--arm",
@@ -95,7 +97,7 @@ def _register_run(sub) -> None:
     p.set_defaults(func=_cmd_run)
 
 
-def _parse_sets(items: list[str]) -> dict:
+def parse_sets(items: list[str]) -> dict:
     """``--set a.b=VALUE`` -> {"a": {"b": VALUE}} with VALUE parsed as TOML (else a string)."""
     out: dict = {}
     for item in items:
@@ -156,7 +158,7 @@ def _cmd_run(args) -> int:
         overrides["thrust_check"] = False
     if args.dt is not None and args.control_dt is None and args.config is None:
         overrides["control_dt"] = max(args.dt, 0.001)
-    cfg = resolve_config(args.scenario, overrides, args.config, _parse_sets(args.set))
+    cfg = resolve_config(args.scenario, overrides, args.config, parse_sets(args.set))
     live = None
     if args.live or args.live_fast:
 

@@ -1,7 +1,7 @@
 """The ``uam`` command line. Entry points stay thin: they parse, then call the library.
 
 ``uam model`` is here; every other subcommand registers itself from its module of
-``sim.cli`` (run, scenarios, show, replay, home, compare, sweep, bench).
+``sim.cli`` (run, scenarios, show, replay, home, compare, sweep, bench, reproduce).
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from sim.cli import bench, compare, home, replay, run, sweep
+from sim.cli import bench, compare, home, replay, reproduce, run, sweep
 from sim.io.run_folder import write_atomic
 from uam_pin import UAM
 from uam_pin.errors import UamError
@@ -77,7 +77,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_model)
 
-    for module in (run, replay, home, compare, sweep, bench):
+    for module in (run, replay, home, compare, sweep, bench, reproduce):
         module.register(sub)
     return parser
 

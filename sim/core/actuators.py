@@ -49,14 +49,23 @@ class Mixer:
     ``B`` (4, n) gives ``[u, tau_frd] = B f``; for a quadrotor it is square and
     invertible and ``allocate`` solves it exactly before clamping each rotor to
     [f_min, f_max]. The realized (u, tau) is ``B f_clamped``.
+
+    ``ideal=True`` models the actuators the thesis's simulations assume (config key
+    ``actuators = "ideal"``): no rotor limits (f_min = -inf, f_max = +inf, never
+    saturated) and the commanded (u, tau_frd) applied exactly; the rotor thrusts
+    reported are ``B^+ [u, tau_frd]`` (they may be negative).
     """
 
-    def __init__(self, rotors: RotorSet):
+    def __init__(self, rotors: RotorSet, ideal: bool = False):
         self.rotors = rotors
+        self.ideal = bool(ideal)
         W = rotor_wrench_flu(rotors)
         self.B = np.vstack([W[2:3], T_FLIP @ W[3:6]])  # thrust along +z FLU, torque in FRD
         self._B_pinv = np.linalg.pinv(self.B)
-        self.f_min, self.f_max = rotors.f_min, rotors.f_max
+        if self.ideal:
+            self.f_min, self.f_max = -np.inf, np.inf
+        else:
+            self.f_min, self.f_max = rotors.f_min, rotors.f_max
 
     def allocate(self, u: float, tau_frd: np.ndarray) -> Allocation:
         """Rotor thrusts for (u [N], tau_frd [N m]), clamped, and what they realize.
@@ -68,6 +77,8 @@ class Mixer:
         then is each rotor clamped. ``f_cmd`` is the unprioritized solution.
         """
         f_cmd = self._B_pinv @ np.array([u, tau_frd[0], tau_frd[1], tau_frd[2]])
+        if self.ideal:  # the commanded wrench, exactly
+            return Allocation(f_cmd, f_cmd.copy(), float(u), np.array(tau_frd, float), False)
         lo, hi = f_cmd.min(), f_cmd.max()
         if self.f_min <= lo and hi <= self.f_max:  # inside the limits (False for NaN)
             wrench = self.B @ f_cmd

@@ -124,7 +124,12 @@ def _arm(plt, a, title):
 
 
 def _truth_and_estimates(plt, a, title):
-    fig, axes = plt.subplots(3, 1, figsize=(8, 8), sharex=True)
+    """The adaptive estimates (solid) against the ground truth (dashed) of eq. 2.50:
+    a_hat vs 1/m, d_f_hat vs d_f, d_tau_hat vs d_tau and, for the designs that adapt the
+    inertia, the diagonal of J_hat vs J (Figs. 4.8, 4.11, 4.12 and 5.4-5.7)."""
+    with_J = "est_J_hat" in a and "truth_J" in a
+    fig, axes = plt.subplots(4 if with_J else 3, 1, figsize=(8, 10.5 if with_J else 8),
+                             sharex=True)
     t = a["t"]
     axes[0].plot(t, 1.0 / a["truth_m"], "k--", lw=1, label="true a = 1/m")
     if "est_a_hat" in a:
@@ -138,11 +143,17 @@ def _truth_and_estimates(plt, a, title):
         line = axes[2].plot(t, a["truth_d_tau"][:, i], "--", lw=1, label=f"d_tau,{i + 1}")
         if "est_d_tau_hat" in a:
             axes[2].plot(t, a["est_d_tau_hat"][:, i], color=line[0].get_color(), lw=1.2)
+        if with_J:
+            line = axes[3].plot(t, a["truth_J"][:, i, i], "--", lw=1, label=f"J_{i + 1}{i + 1}")
+            axes[3].plot(t, a["est_J_hat"][:, i, i], color=line[0].get_color(), lw=1.2)
     axes[1].set_ylabel("d_f [m/s^2]")
     axes[2].set_ylabel("d_tau [N m]")
     axes[1].legend(loc="upper right", fontsize="small")
     axes[2].legend(loc="upper right", fontsize="small")
-    axes[2].set_xlabel("time [s]")
+    if with_J:
+        axes[3].set_ylabel("J (FRD) diagonal [kg m^2]")
+        axes[3].legend(loc="upper right", fontsize="small")
+    axes[-1].set_xlabel("time [s]")
     axes[0].set_title(f"{title}: ground truth (dashed) and estimates (solid)")
     return fig
 

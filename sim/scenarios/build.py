@@ -182,8 +182,9 @@ def build(cfg: RunConfig) -> Setup:
     eta_dot0 = np.linalg.solve(W_of_eta(np.asarray(init["eta"])), np.asarray(init["omega_frd"]))
     xdot0 = np.concatenate([init["v_ned"], eta_dot0, alpha_dot0])
     q0, v0 = from_thesis(x0, xdot0)
+    mixer = Mixer(uam.rotors, ideal=cfg["actuators"] == "ideal")
     case = UamCase(
-        uam=uam, controller=controller, reference=reference, mixer=Mixer(uam.rotors),
+        uam=uam, controller=controller, reference=reference, mixer=mixer,
         q0=np.asarray(q0, float), v0=np.asarray(v0, float), arm_controller=arm_ctrl,
         arm_reference=aref, disturbance=disturbance, payload=payload,
         motor_time_constant=float(cfg["motor_time_constant"]),

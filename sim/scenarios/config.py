@@ -40,6 +40,9 @@ DEFAULTS: dict[str, Any] = {
     "arm_reference": "fixed",
     "disturbance": "none",
     "motor_time_constant": 0.0,  # [s]; 0 = ideal motors
+    # rotors: the vehicle's rotor mixer (eq. 2.7) with its thrust limits; ideal: the
+    # commanded (u, tau) applied exactly, no saturation (the thesis's simulations)
+    "actuators": "rotors",
     "gains": {},
     "controller_options": {},
     # Joint PID of the arm (kp, ki, kd scalars or per joint). Empty: the documented
@@ -59,6 +62,7 @@ DEFAULTS: dict[str, Any] = {
 }
 
 _MODES = ("sampled", "continuous")
+_ACTUATORS = ("rotors", "ideal")
 _INTEGRATORS = ("rk4", "euler")
 
 
@@ -127,6 +131,15 @@ class RunConfig(dict):
         ratio = self["control_dt"] / self["dt"]
         if abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(f"{source}: control_dt must be a whole multiple of dt")
+        if self["actuators"] not in _ACTUATORS:
+            raise ConfigError(
+                f"{source}: actuators must be one of {_ACTUATORS}, got {self['actuators']!r}"
+            )
+        if self["actuators"] == "ideal" and self["motor_time_constant"]:
+            raise ConfigError(
+                f"{source}: motor_time_constant needs actuators = 'rotors' (ideal actuators "
+                "apply the commanded wrench at once)"
+            )
         if self["mode"] == "continuous" and self["motor_time_constant"]:
             raise ConfigError(f"{source}: motor_time_constant needs mode = 'sampled'")
         if not isinstance(self["seed"], int) or isinstance(self["seed"], bool):

@@ -1,10 +1,19 @@
 """The IBVS scenarios of Ch. 3, defined once: their registry entries, builders and options.
 
 - ``ibvs-line`` (Sec. 3.3): two parallel lines placed so that the printed initial
-  features hold at the start (:func:`initial_placement_thesis`), Table 3.1 noise,
-  +20 % focal-length error;
+  features hold at the start (:func:`initial_placement_thesis`), without measurement
+  noise and with the exact focal length: the closest setting to the thesis's in which
+  every Sec. 3.3 bound holds (the reproduction report, ``uam reproduce``, measures it);
+- ``ibvs-line-printed``: the same with the printed Table 3.1 noise and the +20 %
+  focal-length error. It loses the target within seconds (``status = target_lost``):
+  the printed sigma(e_l) = 0.1785 passes into the roll command as sigma(phi*) ~ 0.4 rad
+  and a line leaves the 480-px image; the focal error alone biases the lateral error
+  to ~0.14 m (docs/errata/ch3.md);
 - ``ibvs-line-turn`` (Sec. 3.4): a line target with a 30 deg turn under a pitch
-  profile, no noise by default.
+  profile, no noise and the exact focal length by default (as ``ibvs-line``).
+
+The ``IbvsScenario`` dataclass keeps the printed values (Table 3.1 noise, +20 %) as its
+defaults; the scenarios above set theirs in their ``[ibvs]`` table.
 
 A run config's ``[ibvs]`` table sets the options of :data:`IBVS_OPTIONS`
 (:func:`scenario_for`); the thesis's bounds after 10 s are :data:`THESIS_BOUNDS`.
@@ -76,14 +85,18 @@ def initial_placement_thesis(
     return parallel_lines(psi_line, tuple(point), n_lines, spacing_m, z_ned=z_ned)
 
 
-def _ibvs_line(**kw) -> IbvsScenario:
+def _ibvs_line(name: str = "ibvs-line", **kw) -> IbvsScenario:
     p0 = kw.pop("p0_ned", (-0.3, 0.0, -5.0))
     X3 = kw.get("X3_star", 6.0)
     lam = kw.get("focal_px", 415.0)
     target = kw.pop("target", None) or initial_placement_thesis(
         p0_ned=p0, X3_star=X3, focal_px=lam, epsilon=kw.get("epsilon", EPSILON_LATERAL)
     )
-    return IbvsScenario(name="ibvs-line", target=target, p0_ned=tuple(p0), **kw)
+    return IbvsScenario(name=name, target=target, p0_ned=tuple(p0), **kw)
+
+
+def _ibvs_line_printed(**kw) -> IbvsScenario:
+    return _ibvs_line(name="ibvs-line-printed", **kw)
 
 
 def _ibvs_line_turn(**kw) -> IbvsScenario:
@@ -107,6 +120,10 @@ def _ibvs_line_turn(**kw) -> IbvsScenario:
 
 
 _IBVS_COMMON = {"vehicle": "ibvs", "arm": "none", "controller": "ibvs", "settle_time": 10.0}
+#: What the thesis printed for Sec. 3.3 (Table 3.1 noise, lambda_hat = 1.2 lambda) and the
+#: closest setting in which every Sec. 3.3 bound holds (no noise, lambda_hat = lambda).
+_PRINTED = {"noise": "table3.1", "focal_error": 0.2}
+_EXACT = {"noise": "none", "focal_error": 0.0}
 
 #: The IBVS scenarios, defined here only: ``summary`` and ``config`` as every entry of
 #: ``sim.scenarios.registry.SCENARIOS`` (which includes these), and ``build``, the
@@ -114,13 +131,21 @@ _IBVS_COMMON = {"vehicle": "ibvs", "arm": "none", "controller": "ibvs", "settle_
 IBVS_SCENARIOS: dict[str, dict] = {
     "ibvs-line": {
         "summary": "Ch. 3: hold height, lateral offset and heading over two parallel lines "
-        "from image features (20 s)",
-        "config": {**_IBVS_COMMON, "duration": 20.0, "ibvs": {}},
+        "from image features (20 s); no noise and the exact focal length, the only setting "
+        "in which every Sec. 3.3 bound holds (see ibvs-line-printed)",
+        "config": {**_IBVS_COMMON, "duration": 20.0, "ibvs": dict(_EXACT)},
         "build": _ibvs_line,
     },
+    "ibvs-line-printed": {
+        "summary": "Ch. 3 as printed: Table 3.1 noise and +20 % focal error; the target is "
+        "lost within seconds (status target_lost, docs/errata/ch3.md)",
+        "config": {**_IBVS_COMMON, "duration": 20.0, "ibvs": dict(_PRINTED)},
+        "build": _ibvs_line_printed,
+    },
     "ibvs-line-turn": {
-        "summary": "Sec. 3.4: follow a line target with a 30 deg turn under a pitch profile (40 s)",
-        "config": {**_IBVS_COMMON, "duration": 40.0, "ibvs": {}},
+        "summary": "Sec. 3.4: follow a line target with a 30 deg turn under a pitch profile "
+        "(30 s, no noise, exact focal length)",
+        "config": {**_IBVS_COMMON, "duration": 30.0, "ibvs": dict(_EXACT)},
         "build": _ibvs_line_turn,
     },
 }
@@ -144,7 +169,7 @@ NOISE_PRESETS: dict[str, NoiseSpec] = {
 
 
 def make_scenario(name: str, **overrides) -> IbvsScenario:
-    """Build scenario ``name`` ("ibvs-line" | "ibvs-line-turn") with field overrides.
+    """Build scenario ``name`` (a key of ``IBVS_SCENARIOS``) with field overrides.
 
     ``noise`` may be a ``NoiseSpec`` or a key of ``NOISE_PRESETS``.
     """

@@ -10,13 +10,19 @@ Each entry is a partial config merged over ``sim.scenarios.config.DEFAULTS``. So
 - ``figure8-moving-arm``: Sec. 4.4 scenario 2, the same with the arm moving
   (alpha_1 = pi/3 sin(pi t), alpha_2 = 3 pi/2 t) and the same constant
   disturbances (the thesis states them for scenario 1; Ch. 5 applies them to all).
-- ``ibvs-line``, ``ibvs-line-turn``: Ch. 3, the bare IBVS vehicle of Table 3.2 over
-  two parallel lines (Sec. 3.3) or a line with a 30 deg turn (Sec. 3.4), flown by the
-  image-based controller; defined in ``sim.scenarios.ibvs``, flown by
-  ``sim.vision.closed_loop``.
+- ``ibvs-line``, ``ibvs-line-printed``, ``ibvs-line-turn``: Ch. 3, the bare IBVS vehicle
+  of Table 3.2 over two parallel lines (Sec. 3.3; by default without noise and with the
+  exact focal length, the only setting in which every Sec. 3.3 bound holds; ``-printed``
+  with the Table 3.1 noise and the +20 % focal error) or a line with a 30 deg turn
+  (Sec. 3.4), flown by the image-based controller; defined in ``sim.scenarios.ibvs``,
+  flown by ``sim.vision.closed_loop``.
 - ``pick-and-place``: Table 4.4 to 90 s (the last row starts at 80 s), with the
   cube of Table 4.2 picked on table 1 at 29 s and released on table 2 at 70 s
   ("Extending" at 67 s read as "Extended"); tables placed by ``sim.scenarios.pick_place``.
+
+The Ch. 4 scenarios (figure-8 with the arm fixed or moving, pick and place) are flown
+by the thesis's own controller, IOABSC, by default (``--controller geometric`` and the
+others stay available); ``hover`` keeps the geometric controller of the defaults.
 """
 
 from __future__ import annotations
@@ -57,8 +63,10 @@ SCENARIOS: dict[str, dict] = {
         },
     },
     "figure8-fixed-arm": {
-        "summary": "Sec. 4.4: figure-8, arm locked at alpha = 0, 0.2 N / 0.2 N m disturbance",
+        "summary": "Sec. 4.4: figure-8, arm locked at alpha = 0, 0.2 N / 0.2 N m disturbance "
+        "(IOABSC)",
         "config": {
+            "controller": "ioabsc",
             "duration": 30.0,
             "reference": _FIG8_REF,
             "arm_reference": "fixed",
@@ -68,8 +76,9 @@ SCENARIOS: dict[str, dict] = {
     },
     "figure8-moving-arm": {
         "summary": "Sec. 4.4: figure-8 while the arm moves (alpha1 = pi/3 sin(pi t), "
-        "alpha2 = 3pi/2 t)",
+        "alpha2 = 3pi/2 t; IOABSC)",
         "config": {
+            "controller": "ioabsc",
             "duration": 30.0,
             "reference": _FIG8_REF,
             "arm_reference": "moving",
@@ -78,8 +87,10 @@ SCENARIOS: dict[str, dict] = {
         },
     },
     "pick-and-place": {
-        "summary": "Table 4.4: fly to table 1, pick the cube, carry it to table 2, place it (90 s)",
+        "summary": "Table 4.4: fly to table 1, pick the cube, carry it to table 2, place it "
+        "(90 s, IOABSC)",
         "config": {
+            "controller": "ioabsc",
             "duration": 90.0,
             "reference": {"kind": "pick-and-place"},
             "arm_reference": "pick-and-place",

@@ -183,8 +183,20 @@ def _split_names(controllers: str | Sequence[str] | None) -> list[str]:
     return names
 
 
-def _plan(scenario: str, names: list[str], overrides: dict):
-    """Validate everything before any output: (cfg or None, CaseResult or None) per name."""
+def _merge(a: dict, b: dict) -> dict:
+    """``b`` over ``a``, tables merged key by key (as ``uam run --set``)."""
+    out = dict(a)
+    for k, v in b.items():
+        out[k] = {**out[k], **v} if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def _plan(scenario: str, names: list[str], overrides: dict, sets: dict | None = None,
+          per_controller: dict | None = None):  # fmt: skip
+    """Validate everything before any output: (cfg or None, CaseResult or None) per name.
+
+    ``sets`` apply to every case, ``per_controller[name]`` to that controller's (both merge
+    into the scenario's tables as ``--set`` does)."""
     unknown = [n for n in names if n not in CONTROLLERS]
     if unknown:
         raise ConfigError(
@@ -198,7 +210,8 @@ def _plan(scenario: str, names: list[str], overrides: dict):
         except ConfigError as exc:  # registered, but its module is not there yet
             plan.append((None, CaseResult(name, CaseStatus.UNAVAILABLE, str(exc))))
             continue
-        cfg = resolve_config(scenario, {**overrides, "controller": name}, None)
+        case_sets = _merge(sets or {}, (per_controller or {}).get(name, {}))
+        cfg = resolve_config(scenario, {**overrides, "controller": name}, None, case_sets)
         try:
             build(cfg)  # cheap (no simulation, no output); bad inputs raise here
         except UamError:
@@ -248,6 +261,8 @@ def run_comparison(
     duration: float | None = None,
     disturbance: str | None = None,
     overrides: dict | None = None,
+    sets: dict | None = None,
+    per_controller: dict[str, dict] | None = None,
     jobs: int | None = None,
     out_dir: str | Path | None = None,
     plots: bool = True,
@@ -264,6 +279,10 @@ def run_comparison(
         disturbance: a kind of ``sim.core.disturbances`` (default :data:`DEFAULT_DISTURBANCE`),
             or "scenario" for the scenario's own.
         overrides: further run-config keys shared by every case (never ``controller``).
+        sets: config keys for every case, merged into the scenario's tables (``--set``).
+        per_controller: controller name -> config keys of that case only (``--set-for``),
+            e.g. the printed set-up of Sec. 5.6: ``{"ioabsc": {"controller_options":
+            {"thesis_exact": True}}, "absc-modified": {"gains": {"lambda": 3.0}}}``.
         jobs: worker processes (default min(cases, os.cpu_count())).
         out_dir: the comparison folder (default runs/compare-<scenario>-<disturbance>-<UTC>).
         plots: per-case plots (the comparison plots are always written).
@@ -297,7 +316,11 @@ def run_comparison(
         shared["arm"] = arm
     if duration is not None:
         shared["duration"] = duration
-    plan = _plan(scenario, names, shared)
+    unknown = sorted(set(per_controller or {}) - set(names))
+    if unknown:
+        raise ConfigError(f"--set-for: {', '.join(unknown)} is not among the compared "
+                          f"controllers ({', '.join(names)})")
+    plan = _plan(scenario, names, shared, sets, per_controller)
     runnable = [cfg for cfg, _ in plan if cfg is not None]
     if jobs is None:
         jobs = max(1, min(len(runnable), os.cpu_count() or 1))

@@ -18,16 +18,16 @@ from controllers.absc import ABSC
 from controllers.regressors import Jv_from_J
 from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8
+from sim.studies.reproduce.setups import CH5_D_F as D_F
+from sim.studies.reproduce.setups import CH5_D_TAU as D_TAU
+from sim.studies.reproduce.setups import CH5_J_NOM as J_NOM
+from sim.studies.reproduce.setups import CH5_J_TRUE as J_TRUE
+from sim.studies.reproduce.setups import CH5_M as M
 from uam_pin.errors import ConfigError
 from uam_pin.frames import R_from_euler_zyx, euler_zyx_from_R
 from uam_pin.jit import JIT_ENABLED
 from uam_pin.types import Truth, VehicleState
 
-M = 1.9  # thesis UAM total mass [kg]
-J_TRUE = np.array([[0.036, 0.001, -0.002], [0.001, 0.037, 0.0005], [-0.002, 0.0005, 0.053]])
-J_NOM = np.diag([0.035, 0.035, 0.052])
-D_F = np.array([0.3, 0.3, 0.3]) / M  # Sec. 5.5 external force 0.3 N [m/s^2]
-D_TAU = np.array([0.3, 0.3, 0.3])  # Sec. 5.5 external torque [N m]
 TRUTH = Truth(m=M, J=J_TRUE, d_f=D_F, d_tau=D_TAU)
 
 

@@ -28,46 +28,23 @@ from controllers.ioabsc import IOABSC
 from controllers.regressors import Jv_from_J
 from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8, Hover
+from sim.studies.reproduce.setups import IOABSC_A as A_TRUE
+from sim.studies.reproduce.setups import IOABSC_D_F as D_F
+from sim.studies.reproduce.setups import IOABSC_D_TAU as D_TAU
+from sim.studies.reproduce.setups import IOABSC_J as J_TRUE
+from sim.studies.reproduce.setups import IOABSC_M as M_TRUE
+from sim.studies.reproduce.setups import IOABSC_P0 as P0
+from sim.studies.reproduce.setups import decay_rate, ioabsc_force_run, pe_measures
 from uam_pin.frames import euler_zyx_from_R
-
-M_TRUE = 1.8
-A_TRUE = 1.0 / M_TRUE
-J_TRUE = np.array([[0.035, 0.001, -0.002], [0.001, 0.040, 0.0015], [-0.002, 0.0015, 0.055]])
-D_F = np.array([0.2, 0.2, 0.2]) / M_TRUE
-D_TAU = np.array([0.2, 0.2, 0.2])
-P0 = np.array([-2.0, 2.0, 0.0])
-
-
-def pe_measures(t: np.ndarray, F: np.ndarray, t0: float, window: float) -> tuple[float, float]:
-    """Smallest eigenvalues of int_{t0}^{t0+window} F F' dt (eq. 4.24) and of
-    int mu mu' dt with mu = [I3, -F]' (eq. 4.22), by the trapezoidal rule."""
-    sel = (t >= t0 - 1e-9) & (t <= t0 + window + 1e-9)
-    ts, Fs = t[sel], F[sel]
-    G3 = np.trapezoid(Fs[:, :, None] * Fs[:, None, :], ts, axis=0)
-    mu = np.zeros((len(ts), 4, 3))
-    mu[:, :3, :] = np.eye(3)
-    mu[:, 3, :] = -Fs
-    G4 = np.trapezoid(np.einsum("nij,nkj->nik", mu, mu), ts, axis=0)
-    return float(np.linalg.eigvalsh(G3)[0]), float(np.linalg.eigvalsh(G4)[0])
 
 
 def _force_run(ref, t_final):
-    ctl = IOABSC(M_TRUE, J_TRUE, thesis_exact=True)
-    out = run_rigid(
-        RigidCase(ctl, ref, a=A_TRUE, d_f=D_F, p0=P0, force_mode=True),
-        t_final=t_final, dt=0.04, record_every=3, V_method="lyapunov_outer",
-    )
+    out = ioabsc_force_run(ref, t_final)
     assert out["status"] == "completed"
     assert np.max(np.diff(out["V"])) <= 1e-8 * out["V"][0]  # Theorem 4.2.1 throughout
     a_err = np.abs(out["estimates"]["a_hat"] - A_TRUE) / A_TRUE
     e_p = np.linalg.norm(out["p"] - np.array([ref(t).p for t in out["t"]]), axis=1)
     return out, a_err, e_p
-
-
-def _decay_rate(t, y, t1, t2):
-    """Least-squares slope of log y over [t1, t2] [1/s]."""
-    sel = (t >= t1) & (t <= t2)
-    return float(np.polyfit(t[sel], np.log(y[sel]), 1)[0])
 
 
 def test_pe_measure_and_a_hat_convergence(capsys):
@@ -78,7 +55,7 @@ def test_pe_measure_and_a_hat_convergence(capsys):
     t5 = out5["t"]
     pe5 = [pe_measures(t5, out5["F"], t0, 10.0) for t0 in (20.0, 60.0, 100.0, 140.0)]
     assert min(p[1] for p in pe5) > 1.0 and min(p[0] for p in pe5) > 50.0, pe5
-    rate5 = _decay_rate(t5, a_err5, 40.0, 150.0)
+    rate5 = decay_rate(t5, a_err5, 40.0, 150.0)
     assert rate5 < -0.02, rate5
     assert a_err5[-1] < 1.5e-3, a_err5[-1]
     assert np.max(e_p5[t5 >= 140.0]) < 1e-3, np.max(e_p5[t5 >= 140.0])
@@ -87,7 +64,7 @@ def test_pe_measure_and_a_hat_convergence(capsys):
     out10, a_err10, _ = _force_run(Figure8(), 40.0)
     pe10 = pe_measures(out10["t"], out10["F"], 30.0, 10.0)
     assert pe10[0] > 5.0 and 0.05 < pe10[1] < 0.15, pe10
-    rate10 = _decay_rate(out10["t"], a_err10, 15.0, 40.0)
+    rate10 = decay_rate(out10["t"], a_err10, 15.0, 40.0)
     assert -0.005 < rate10 < -0.001, rate10
     # convergence rate scales with the eq. 4.22 measure (ratio 15 -> rate ratio ~12)
     assert 5.0 < rate5 / rate10 < 30.0, (rate5, rate10)

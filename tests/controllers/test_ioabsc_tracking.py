@@ -16,41 +16,26 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_ioabsc_convergence import A_TRUE, D_F, D_TAU, J_TRUE, M_TRUE, P0
 
 from controllers.ioabsc import IOABSC
-from sim.plants.rigid import RigidCase, run_rigid
 from sim.references.vehicle import Figure8
+from sim.studies.reproduce.setups import IOABSC_A as A_TRUE
+from sim.studies.reproduce.setups import IOABSC_J as J_TRUE
+from sim.studies.reproduce.setups import IOABSC_M as M_TRUE
+from sim.studies.reproduce.setups import errors, exact_model_floor, ioabsc_cascade
 from uam_pin.errors import ConfigError
-from uam_pin.frames import euler_zyx_from_R
-from uam_pin.types import VehicleState
-
-#: Adaptation switched off (every rate gain ~0): the estimates stay at their initial values.
-FROZEN = {"lambda": 1e-12, "k_df": 1e-12, "Gamma": 1e-12, "Upsilon": 1e-12}
 
 
 def _errors(out, ref):
-    t = out["t"]
-    e_p = np.linalg.norm(out["p"] - np.array([ref(s).p for s in t]), axis=1)
-    psi = np.array([euler_zyx_from_R(R)[2] for R in out["R"]])
-    e_psi = np.abs(np.angle(np.exp(1j * (psi - np.array([ref(s).psi for s in t])))))
-    return t, e_p, e_psi
+    e = errors(ref, out)
+    return e["t"], e["e_p"], e["e_psi"]
 
 
 def _exact_model_floor(differentiator: str) -> float:
     """Max |p - p_d| on [6, 12] s with exact, frozen estimates, from the reference start."""
-    ref = Figure8()
-    r0 = ref(0.0)
-    ctl = IOABSC(M_TRUE, J_TRUE, gains=FROZEN, thesis_exact=True, m_hat0_factor=1.0,
-                 J_hat0_factor=1.0, differentiator=differentiator)
-    y0 = VehicleState(p=r0.p, v=r0.v, R=np.eye(3), omega=np.zeros(3))
-    out = run_rigid(
-        RigidCase(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=np.zeros(3), d_tau=np.zeros(3), p0=r0.p,
-                  v0=r0.v, xc0=ctl.x0_for(0.0, y0, r0)),
-        t_final=12.0, dt=0.01, record_every=5,
-    )
+    out = exact_model_floor(differentiator)
     assert out["status"] == "completed"
-    t, e_p, _ = _errors(out, ref)
+    t, e_p, _ = _errors(out, Figure8())
     return float(np.max(e_p[t >= 6.0]))
 
 
@@ -82,13 +67,7 @@ def test_full_cascade_with_observer_from_the_thesis_start(capsys):
     adaptation (it stays below 1e-3 m from t = 989.6 s in the 2500-s run of
     docs/tracking.md)."""
     ref = Figure8()
-    ctl = IOABSC(M_TRUE, J_TRUE, thesis_exact=True, differentiator="observer")
-    y0 = VehicleState(p=P0, v=np.zeros(3), R=np.eye(3), omega=np.zeros(3))
-    out = run_rigid(
-        RigidCase(ctl, ref, a=A_TRUE, J=J_TRUE, d_f=D_F, d_tau=D_TAU, p0=P0,
-                  xc0=ctl.x0_for(0.0, y0, ref(0.0))),
-        t_final=30.0, dt=1e-2, record_every=5, truth=False,
-    )
+    out = ioabsc_cascade("observer", 30.0)
     assert out["status"] == "completed"
     t, e_p, e_psi = _errors(out, ref)
     assert np.max(e_p[t < 5.0]) > 1.0 and np.max(e_psi[t < 5.0]) > 2.0  # the far start

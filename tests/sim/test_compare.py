@@ -232,3 +232,22 @@ def test_a_diverging_case_is_a_table_row_with_its_reason_and_partial_metrics(tmp
     assert "| geometric | diverged |" in md and case.reason in md
     (row,) = _csv_rows(out / "comparison.csv")
     assert row["status"] == "diverged" and row["reason"] == case.reason
+
+
+def test_per_controller_settings_reach_only_their_case(tmp_path):
+    """The printed set-up of Sec. 5.6 needs options of one design (IOABSC's thesis-exact
+    laws) next to keys for every case (ideal actuators)."""
+    out = tmp_path / "cmp"
+    rc = main(["compare", "--controllers", "geometric,ioabsc", "--duration", "0.2", "--jobs",
+               "1", "--set", 'actuators="ideal"', "--set-for",
+               "ioabsc:controller_options.thesis_exact=true", "--out", str(out), "--quiet",
+               "--no-plots"])  # fmt: skip
+    assert rc == 0
+    cfg = {n: tomllib.loads((out / n / "config.toml").read_text()) for n in ("geometric", "ioabsc")}
+    assert cfg["geometric"]["actuators"] == cfg["ioabsc"]["actuators"] == "ideal"
+    assert cfg["ioabsc"]["controller_options"] == {"thesis_exact": True}
+    assert cfg["geometric"]["controller_options"] == {}
+    bad = tmp_path / "never"
+    assert main(["compare", "--controllers", "geometric", "--set-for",
+                 "ioabsc:controller_options.thesis_exact=true", "--out", str(bad)]) == 2
+    assert not bad.exists()

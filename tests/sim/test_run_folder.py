@@ -159,9 +159,12 @@ def test_unwritable_out_is_an_error_before_simulating(tmp_path, capsys):
 
 
 def test_other_arm_swaps_into_a_scenario(tmp_path):
+    """The arm's reference stays inside its joint limits. With the geometric controller:
+    IOABSC's start from 3 m off (the scenario's default) shakes SO-101's gripper 12 mrad
+    past its lower limit in the first 0.3 s (the simulator does not enforce joint limits)."""
     out = tmp_path / "so101"
-    rc = main(["run", "figure8-moving-arm", "--arm", "so101", "--duration", "0.3", "--out",
-               str(out), "--quiet", "--no-replay", "--no-plots"])
+    rc = main(["run", "figure8-moving-arm", "--arm", "so101", "--controller", "geometric",
+               "--duration", "0.3", "--out", str(out), "--quiet", "--no-replay", "--no-plots"])
     assert rc == 0
     uam, arrays, summary, _ = load_run(out)
     assert uam.n_arm == 6 and arrays["alpha"].shape[1] == 6
@@ -191,10 +194,12 @@ def test_every_controller_flies_every_scenario_briefly(controller, scenario, tmp
 def test_so101_joints_stay_damped_through_the_pick_and_place_approach(tmp_path):
     """Auto-tuned joint gains for another arm (sim.arm_tuning): the first version capped
     every joint's damping by the lightest joint, the arm oscillated and the UAM flipped
-    at 14.5 s. 16 s covers that."""
+    at 14.5 s. 16 s covers that. The arm is the subject, so the vehicle controller stays
+    the one it was measured with (geometric; the scenario's default is IOABSC)."""
     from sim.app.run import resolve_config
 
-    cfg = resolve_config("pick-and-place", {"arm": "so101", "duration": 16.0}, None)
+    cfg = resolve_config("pick-and-place", {"arm": "so101", "duration": 16.0,
+                                            "controller": "geometric"}, None)
     outcome = execute(cfg, tmp_path / "r", plots=False, replay=False, progress=False)
     assert outcome.status == "completed", outcome.reason
     _, a, _, _ = load_run(tmp_path / "r", with_uam=False)

@@ -94,8 +94,9 @@ D_TAU = np.array([0.03, -0.02, 0.01])
 
 
 def run_nominal(case: dict) -> dict[str, np.ndarray]:
-    from controllers import make_controller
     from sim.plants.nominal import simulate_nominal, simulate_translational
+
+    from controllers import make_controller
     from sim.references.vehicle import Figure8, Hover
 
     ctl = make_controller(case["controller"], M_NOM, J_NOM)

@@ -37,8 +37,9 @@ def full_perturbed(case, comp):
             if k in mr.FULL_KEYS or k.startswith("est_") or k.startswith("payload")}
 
 def nominal_perturbed(case, comp):
-    from controllers import make_controller
     from sim.plants.nominal import simulate_nominal, simulate_translational
+
+    from controllers import make_controller
     from sim.references.vehicle import Figure8, Hover
     ctl = make_controller(case["controller"], mr.M_NOM, mr.J_NOM)
     ref = Figure8() if case["reference"] == "figure8" else Hover(p_ned=(0.0, 0.0, -1.0))

@@ -39,7 +39,10 @@ VARIANTS = [
 
 
 def _cfg(scenario, overrides):
-    return resolve_config(scenario, {"duration": DURATION, **overrides}, None)
+    """The geometric controller unless the variant names another (the Ch. 4 scenarios
+    fly IOABSC by default)."""
+    return resolve_config(scenario, {"duration": DURATION, "controller": "geometric",
+                                     **overrides}, None)
 
 
 def _assert_bitwise(a: dict, b: dict, label) -> None:

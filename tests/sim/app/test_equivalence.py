@@ -188,7 +188,7 @@ def test_result_arrays_have_todays_names_order_and_shapes():
     for key, shape in RESULT_KEYS_HOVER_ABSC.items():
         assert arrays[key].shape == (11, *shape), key
         assert arrays[key].dtype == (bool if key == "saturated" else np.float64), key
-    cfg = resolve_config("pick-and-place", {"duration": 0.05}, None)
+    cfg = resolve_config("pick-and-place", {"duration": 0.05, "controller": "geometric"}, None)
     arrays = run_batch([cfg])[0].arrays
     assert list(arrays)[-3:] == ["ee_world", "payload_world", "payload_attached"]
     assert arrays["payload_attached"].dtype == bool
