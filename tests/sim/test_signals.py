@@ -26,8 +26,8 @@ ROOT = Path(__file__).resolve().parents[2]
 #: Long runs, so that every delay lands before the end (each would take > 20 s).
 RUNS = {
     "hover": ["hover", "--duration", "60"],
-    "pick-and-place": ["pick-and-place"],  # the geometric controller, a numba kernel
-    "ibvs-line": ["ibvs-line", "--set", 'ibvs.noise="none"', "--set", "ibvs.focal_error=0"],
+    "pick-and-place": ["pick-and-place"],  # IOABSC (the scenario's default), a numba kernel
+    "ibvs-line": ["ibvs-line"],  # noise-free, exact focal length (the scenario's defaults)
 }
 #: Seconds after config.toml appears, per signal: four moments per run in all (12
 #: subprocesses, about 50 s of wall and 25 s of CPU time here, mostly start-up).

@@ -31,11 +31,12 @@ import numpy as np
 from sim.io.run_folder import write_atomic
 from uam_pin.paths import URDF_DIR
 
-__all__ = ["RunData", "RunCache", "module_closure", "source_digest", "run_key",
-           "default_cache_dir"]  # fmt: skip
+__all__ = ["RunData", "RunCache", "SOURCE_ROOT", "module_closure", "source_digest", "run_key",
+           "forget_digests", "default_cache_dir"]  # fmt: skip
 
 _PACKAGES = ("uam_pin", "controllers", "sim")
-_ROOT = Path(__file__).resolve().parents[3]  # the folder that holds the packages
+#: The folder that holds the packages whose sources the keys read.
+SOURCE_ROOT = Path(__file__).resolve().parents[3]
 
 
 @dataclass
@@ -70,7 +71,7 @@ def _module_file(name: str) -> Path | None:
     """The source file of project module ``name`` (None if it is not one)."""
     if name.split(".")[0] not in _PACKAGES:
         return None
-    base = _ROOT.joinpath(*name.split("."))
+    base = SOURCE_ROOT.joinpath(*name.split("."))
     for path in (base.with_suffix(".py"), base / "__init__.py"):
         if path.is_file():
             return path
@@ -133,6 +134,12 @@ def _data_digest() -> str:
             digest.update(path.relative_to(URDF_DIR).as_posix().encode())
             digest.update(_file_digest(path).encode())
     return digest.hexdigest()
+
+
+def forget_digests() -> None:
+    """Drop the memoised imports and file digests (the sources changed on disk)."""
+    _imports_of.cache_clear()
+    _file_digest.cache_clear()
 
 
 def source_digest(entries, files=()) -> tuple[str, list[str]]:

@@ -28,8 +28,8 @@ Profiles (what differs between the columns of the report):
 The printed runs are continuous (the controller states inside the RK4, as the thesis's
 Simscape models; dt = 1 ms), the flown ones sampled at 1 kHz (the full simulator's
 default); all are recorded at 50 Hz. ``--quick`` shortens the horizons (figure-8 20 s,
-pick and place 35 s, IBVS 12 s, the turn 22 s, the long nominal runs to minutes) and keeps
-fewer seeds, gain levels and diagnostic runs.
+the eq. 4.29/4.30 runs 15 s, pick and place 35 s, IBVS 12 s, the turn 22 s, the long
+nominal runs to minutes) and keeps fewer seeds, gain levels and diagnostic runs.
 """
 
 from __future__ import annotations
@@ -85,6 +85,7 @@ class Horizons:
     """Simulated durations [s] and how many seeds / gain levels a reproduction runs."""
 
     fig8: float
+    tv: float  # the eq. 4.29 / 4.30 runs
     pnp: float
     ibvs: float
     turn: float
@@ -103,10 +104,11 @@ class Horizons:
 
 def horizons(quick: bool) -> Horizons:
     if quick:
-        return Horizons(fig8=20.0, pnp=35.0, ibvs=12.0, turn=22.0, seeds=(0,), scales=(1, 3),
-                        observer=300.0, lowpass=60.0, outer=400.0, absc=30.0, absc_gamma=30.0,
-                        absc_modified=60.0, pe_T5=150.0, psd=False, all_eq429=False)  # fmt: skip
-    return Horizons(fig8=30.0, pnp=90.0, ibvs=20.0, turn=30.0, seeds=(0, 1, 2),
+        return Horizons(fig8=20.0, tv=15.0, pnp=35.0, ibvs=12.0, turn=22.0, seeds=(0,),
+                        scales=(1, 3), observer=300.0, lowpass=60.0, outer=400.0, absc=30.0,
+                        absc_gamma=30.0, absc_modified=60.0, pe_T5=150.0, psd=False,
+                        all_eq429=False)  # fmt: skip
+    return Horizons(fig8=30.0, tv=30.0, pnp=90.0, ibvs=20.0, turn=30.0, seeds=(0, 1, 2),
                     scales=GAIN_SCALES, observer=2500.0, lowpass=300.0, outer=2500.0,
                     absc=200.0, absc_gamma=60.0, absc_modified=600.0, pe_T5=150.0,
                     psd=True, all_eq429=True)  # fmt: skip
@@ -166,11 +168,11 @@ def _ch4(h: Horizons) -> list[Run]:
                 gains = {} if s == 1 else {"k1": K1 * s, "k2": K2 * s}
                 runs.append(_b(f"ch4.{name}.s{s}.{prof}", "figure8-fixed-arm",
                                f"figure-8, arm fixed, from the reference, {dist}, (k1, k2) x "
-                               f"{s}, {prof}", duration=h.fig8, disturbance=dist, gains=gains,
+                               f"{s}, {prof}", duration=h.tv, disturbance=dist, gains=gains,
                                initial=ON_REFERENCE, **base))  # fmt: skip
         runs.append(_b(f"ch4.eq429_430.adapt.{prof}", "figure8-fixed-arm",
                        f"figure-8, arm fixed, from the reference, eq4.29+4.30, (lambda, k_df) "
-                       f"x 4, {prof}", duration=h.fig8, disturbance="eq4.29+4.30",
+                       f"x 4, {prof}", duration=h.tv, disturbance="eq4.29+4.30",
                        gains={"lambda": 0.0055 * 4, "k_df": 4.0}, initial=ON_REFERENCE,
                        **base))  # fmt: skip
     runs += [

@@ -45,46 +45,40 @@ def _completed_window(d):
 def _ch3_line(data, quick):
     plt = pyplot()
     fig, ax = plt.subplots(3, 2, figsize=(10, 8.5))
-    runs = [(k, data.get(k)) for k in ("ch3.line.flown", "ch3.line.default", "ch3.line.focal")]
-    runs = [(k, d) for k, d in runs if _completed_window(d)]
     labels = {"ch3.line.flown": "as flown (torque limits)", "ch3.line.default":
               "ibvs-line default (no limits)", "ch3.line.focal": "+20 % focal error alone"}
+    runs = [(k, data.get(k), f"C{i}") for i, k in enumerate(labels)]
+    runs = [(k, d, c) for k, d, c in runs if _completed_window(d)]
     bounds = (0.003, 0.02, 0.012)
     for i, (name, off) in enumerate((("e_psi", 0.0), ("e_h", 1.0), ("e_l", 0.0))):
         a_ = ax.flat[i]
-        for k, d in runs:
+        for k, d, c in runs:
             a = d.arrays
-            a_.plot(a["t"], np.abs(a["features_true"][:, i] - off) + 1e-9, lw=1, label=labels[k])
+            a_.plot(a["t"], np.abs(a["features_true"][:, i] - off) + 1e-9, color=c, lw=1,
+                    label=labels[k])
         a_.axhline(bounds[i], color="k", ls="--", lw=0.8)
         a_.set_yscale("log")
         a_.set_ylabel(f"|{name}| (true)")
         a_.axvline(10.0, color="0.6", lw=0.6)
     ax.flat[0].legend(fontsize=7)
-    a_ = ax.flat[3]
-    for k, d in runs:
+    for _k, d, c in runs:
         a = d.arrays
         for sub, ls in (("h", "-"), ("l", ":")):
-            a_.plot(a["t"], a[f"est_D_{sub}_hat"], ls, lw=1, label=f"D_{sub}_hat, {labels[k]}")
+            ax.flat[3].plot(a["t"], a[f"est_D_{sub}_hat"], ls, color=c, lw=1)
+        ax.flat[4].plot(a["t"], np.abs(a["lateral_error"]) + 1e-9, color=c, lw=1)
+        ax.flat[4].plot(a["t"], np.abs(a["height_error"]) + 1e-9, ":", color=c, lw=1)
+        ax.flat[5].plot(a["t"], a["f_T"], color=c, lw=1)
     if runs:
         a = runs[0][1].arrays
         for sub in ("h", "l"):
-            a_.plot(a["t"], a[f"D_{sub}"], "k--", lw=0.8)
-    a_.set_ylabel("D_hat, D (dashed)")
-    a_ = ax.flat[4]
-    for k, d in runs:
-        a = d.arrays
-        a_.plot(a["t"], np.abs(a["lateral_error"]) + 1e-9, lw=1, label=f"lateral, {labels[k]}")
-        a_.plot(a["t"], np.abs(a["height_error"]) + 1e-9, ":", lw=1)
-    a_.axhline(0.035, color="k", ls="--", lw=0.8)
-    a_.axhline(0.02, color="k", ls=":", lw=0.8)
-    a_.set_yscale("log")
-    a_.set_ylabel("|lateral| (solid), |height| (dotted) [m]")
-    a_ = ax.flat[5]
-    for k, d in runs:
-        a = d.arrays
-        a_.plot(a["t"], a["f_T"], lw=1, label=labels[k])
-        a_.plot(a["t"], a["D_h"], "k--", lw=0.8)
-    a_.set_ylabel("f_T, D_h (dashed)")
+            ax.flat[3].plot(a["t"], a[f"D_{sub}"], "k--", lw=0.8)
+        ax.flat[5].plot(a["t"], a["D_h"], "k--", lw=0.8)
+    ax.flat[3].set_ylabel("D_h_hat (solid), D_l_hat (dotted); D dashed")
+    ax.flat[4].axhline(0.035, color="k", ls="--", lw=0.8)
+    ax.flat[4].axhline(0.02, color="k", ls=":", lw=0.8)
+    ax.flat[4].set_yscale("log")
+    ax.flat[4].set_ylabel("|lateral| (solid), |height| (dotted) [m]")
+    ax.flat[5].set_ylabel("f_T, D_h (dashed)")
     for a_ in ax.flat:
         a_.set_xlabel("t [s]")
         a_.grid(alpha=0.3)
@@ -300,6 +294,10 @@ def _cmp(profile: str):
                     a_.plot(a["p_ned"][:, 0], a["p_ned"][:, 1], lw=0.9)
                     s, _ = error_sum(a)
                     ax[2, j].plot(a["t"], s + 1e-9, lw=0.9, label=dn)
+                else:
+                    a_.axis("off")
+                    a_.text(0.5, 0.5, "not run" + (" (--quick)" if quick else ""),
+                            ha="center", va="center", fontsize="small", transform=a_.transAxes)
                 a_.set_title(f"{design}, {dn}", fontsize="small")
                 a_.tick_params(labelsize=7)
             ax[2, j].set_yscale("log")

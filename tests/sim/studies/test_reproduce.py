@@ -24,7 +24,7 @@ def quick_ch4(tmp_path_factory):
     base = tmp_path_factory.mktemp("reproduce")
     out, cache = base / "report", base / "cache"
     args = ["reproduce", "--quick", "--only", "ch4", "--out", str(out), "--cache", str(cache),
-            "--jobs", "1", "--quiet"]
+            "--jobs", "2", "--quiet"]
     assert main(args) == 0
     return out, cache, args
 

@@ -49,3 +49,48 @@ def test_finished_runs_round_trip_and_interrupted_ones_are_not_stored(tmp_path):
     (tmp_path / "k3.npz").write_bytes(b"not a zip")
     assert cache.load("k3") is None  # a damaged entry is run again
     assert RunCache(None).load("k1") is None
+
+
+def _key_in(root, monkeypatch, run):
+    """The key of ``run`` with the project sources read from ``root`` (fresh digests)."""
+    from sim.studies.reproduce import cache as cache_mod
+
+    monkeypatch.setattr(cache_mod, "SOURCE_ROOT", root)
+    cache_mod.forget_digests()
+    return prepare(run).key
+
+
+def test_editing_the_docs_or_another_controller_keeps_the_key_editing_the_engine_changes_it(
+    tmp_path, monkeypatch
+):
+    """The key reads the sources the run executes (issue 14): on a copy of the packages,
+    an edited doc or an edited ABSC leave an IOABSC run's key alone; an edited IOABSC or
+    engine loop change it; the key depends on the content, not on the file's time."""
+    import shutil
+
+    from sim.studies.reproduce import cache as cache_mod
+
+    real = cache_mod.SOURCE_ROOT
+    for pkg in ("uam_pin", "controllers", "sim"):
+        shutil.copytree(real / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    (tmp_path / "docs").mkdir()
+    shutil.copy(real / "docs/tracking.md", tmp_path / "docs/tracking.md")
+    run = all_runs(quick=True)["ch4.fig8_fixed.printed"]
+    try:
+        k0 = _key_in(tmp_path, monkeypatch, run)
+        assert k0 == _key_in(real, monkeypatch, run)  # same sources, same key
+
+        def edit(rel):
+            path = tmp_path / rel
+            path.write_text(path.read_text() + "\n# edited\n")
+            return _key_in(tmp_path, monkeypatch, run)
+
+        (tmp_path / "controllers/ioabsc.py").touch()
+        assert _key_in(tmp_path, monkeypatch, run) == k0
+        assert edit("docs/tracking.md") == k0
+        assert edit("controllers/absc.py") == k0
+        k1 = edit("controllers/ioabsc.py")
+        assert k1 != k0
+        assert edit("sim/core/loop.py") not in (k0, k1)
+    finally:
+        cache_mod.forget_digests()
