@@ -159,15 +159,20 @@ def _udbsc_bounded(ctx, profile):
                        quick=ctx.quick)  # fmt: skip
 
 
-def _absc_best(ctx, profile):
+def _cmp_integrals(ctx, profile, since: float = 0.0) -> dict[str, float] | None:
+    """int_since^T s dt [m s] of each Sec. 5.6 design (inf if it did not complete)."""
     dist = "ch5" if profile == "printed" else "ch4"
     runs = _cmp_runs(ctx, profile, dist, CMP_DESIGNS)
     if any(d is None for d in runs.values()):
         return None
-    ints = {k: (ms.integral_sum(d.arrays) if d.status == "completed" else math.inf)
+    return {k: (ms.integral_sum(d.arrays, since) if d.status == "completed" else math.inf)
             for k, d in runs.items()}  # fmt: skip
-    late = {k: (ms.integral_sum(d.arrays, ms.SETTLE) if d.status == "completed" else math.inf)
-            for k, d in runs.items()}  # fmt: skip
+
+
+def _absc_best(ctx, profile):
+    ints, late = _cmp_integrals(ctx, profile), _cmp_integrals(ctx, profile, ms.SETTLE)
+    if ints is None:
+        return None
     unknown = ("udbsc", "dobsc", "ioabsc", "absc-modified")
     rank = 1 + sum(ints[k] < ints["absc-modified"] for k in unknown if k != "absc-modified")
     rank_all = 1 + sum(ints[k] < ints["absc-modified"] for k in ints if k != "absc-modified")
@@ -178,6 +183,20 @@ def _absc_best(ctx, profile):
                        + "; over [10 s, T]: " + ", ".join(f"{k} {ms.fmt3(late[k])}"
                                                           for k in order),
                        quick=ctx.quick)  # fmt: skip
+
+
+def _absc_best_cause(ctx) -> str:
+    """Which design has the smallest error integral in each profile (read from the runs)."""
+    parts = []
+    for prof in ("printed", "flown"):
+        ints = _cmp_integrals(ctx, prof)
+        if ints is not None:
+            best = min(ints, key=ints.get)
+            parts.append(f"as {prof} {best} has the smallest int s dt ({ms.fmt3(ints[best])} "
+                         f"m s against absc-modified's {ms.fmt3(ints['absc-modified'])})")
+    return ("; ".join(parts) + ". The Ch. 5 designs carry the slowly unloaded (a_hat, "
+            "d_f3_hat) error of the 3-m start (docs/errata/ch5.md § Gaps in the arguments) "
+            "and, as flown, lambda = 0.1 and the rotors' saturation (docs/compare.md)")
 
 
 _ERR_GAMMA = Ref("docs/tracking.md", "ABSC", "Gamma = 0.02 instead of Table 5.1's 0.001")
@@ -267,11 +286,7 @@ def _ch5_claims() -> list[Claim]:
            "dt among UDBSC, DOBSC, IOABSC and itself (1 = best)",
            Tolerance("<=", 1.0, "", False, "= 1 (best)"), _absc_best, cmp_p, reading=_ERR_CMP,
            deviation=Ref(_ERR_CMP.path, _ERR_CMP.section, _ERR_CMP.what + "; " + _ERR_CH5.what),
-           cause="IOABSC's inner-outer cascade recovers from the 3-m start fastest in both "
-           "profiles (the ranking is in the note); the Ch. 5 designs carry the slowly "
-           "unloaded (a_hat, d_f3_hat) error of the start (docs/errata/ch5.md § Gaps in the "
-           "arguments) and, as flown, lambda = 0.1 and the rotors' saturation "
-           "(docs/compare.md)", figures=Fc),
+           cause=_absc_best_cause, figures=Fc),
         # ------------------------------------------------------------ nominal plant
         claim("nom.absc.pos_below_1e-3", "ch5", "Thm. 5.3.1 (nominal plant)", 2251,
            "[z1 ... z4, z_psi1] -> 0", "z_1 -> 0",
