@@ -72,3 +72,4 @@ def test_the_committed_reproduction_report_names_its_commit_and_every_claim():
     assert data["quick"] is False and re.match(r"commit [0-9a-f]{12}", data["source"])
     assert {c["id"] for c in data["claims"]} == {c.id for c in CLAIMS}
     assert all(c["verdict"] != "not evaluated" for c in data["claims"])
+    assert all(c["cause"] for c in data["claims"] if c["verdict"] == "not reproduced")

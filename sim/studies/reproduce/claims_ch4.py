@@ -281,6 +281,23 @@ def _bound_of(d: RunData) -> float:
     return ms.wmax(ms.pos_error(d.arrays), d.arrays["t"] >= ms.SETTLE)
 
 
+def _tv_cause(ctx) -> str:
+    """Why eqs. 4.29 + 4.30 leave a larger bound than eq. 4.29 alone (read from the runs)."""
+    parts = []
+    for prof in ("printed", "flown"):
+        alone, both = ctx.get(f"ch4.eq429.s1.{prof}"), ctx.get(f"ch4.eq429_430.s1.{prof}")
+        fast = ctx.get(f"ch4.eq429_430.adapt.{prof}")
+        if not all(d is not None and d.status == "completed" for d in (alone, both, fast)):
+            continue
+        m = both.arrays["truth_m"]
+        swing = 0.5 * (float(np.max(m)) - float(np.min(m))) / float(np.mean(m))
+        parts.append(f"as {prof}, max |e| after 10 s is {ms.fmt3(_bound_of(alone))} m under "
+                     f"eq. 4.29 alone and {ms.fmt3(_bound_of(both))} m once eq. 4.30 makes the "
+                     f"mass swing by +-{100 * swing:.0f} %; the adaptation (lambda, k_df) x 4 "
+                     f"brings it to {ms.fmt3(_bound_of(fast))} m")  # fmt: skip
+    return "; ".join(parts)
+
+
 def _tv_gains(name: str, adapt: bool):
     """Claims 36, 38: the bound B(s) falls with the gain scale s (and with 4x adaptation)."""
 
@@ -473,7 +490,7 @@ def _ch4_claims() -> list[Claim]:
            "the vehicle position error is bounded when both mass and the force disturbance are "
            "considered time-varying", "bounded", "max |e| on [10 s, T] at every gain level [m]",
            threshold("tv_bound", "<"), _tv_bound("eq429_430"), tv("eq429_430"), reading=_ERR_TV,
-           figures=("fig.ch4.eq429_430",), **kw),
+           cause=_tv_cause, figures=("fig.ch4.eq429_430",), **kw),
         claim("ch4.eq429_430.bound_smaller_with_gains", "ch4", "Sec. 4.2.4, Fig. 4.4", 1630,
            "Further, the bound can be made smaller by selecting appropriate values of gains in "
            "control and adaptation laws.", "smaller with the gains",

@@ -41,8 +41,8 @@ def test_every_ch4_claim_has_a_verdict(quick_ch4):
         assert {"thesis_value", "tolerance", "experiments", "verdict_reason"} <= set(c)
         if c["verdict"] == "reproduced with deviation":
             assert c["errata"] and c["errata"]["path"].startswith("docs/"), c["id"]
-        if c["verdict"] == "not reproduced":
-            assert c["verdict_reason"], c["id"]
+        if c["verdict"] == "not reproduced":  # with its measured cause
+            assert c["cause"] and "Cause: " in c["verdict_reason"], c["id"]
     # the thesis scenario flies the thesis's controller as printed: IOABSC tracks the figure-8
     small = got["ch4.fig8_fixed.pos_err_small_bound"]["measured"]["printed"]["value"]
     assert 0.0 < small < 0.1
