@@ -4,12 +4,14 @@ comparison) and its nominal-plant results (Theorems 5.3.1, 5.4.1, 5.4.2)."""
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 
 import numpy as np
 
 from sim.studies.reproduce import measures as ms
 from sim.studies.reproduce.claims_common import (
     NOM_LABELS,
+    Context,
     claim,
     fig8_bound,
     no_value,
@@ -41,29 +43,64 @@ _ERR_UDBSC = Ref("docs/compare.md", "Choices and why",
 _DESIGN_KEY = {"absc": "absc", "absc-modified": "absc_modified"}
 
 
-def _tracking_cause(key: str, scen: str):
-    """The measured cause of a Ch. 5 tracking claim that fails: what the estimates and the
-    rotors did (read from the runs)."""
+_PROJ_NAMES = {"u": "the thrust ceiling (u <= 2 m g)", "a": "the box on a_hat",
+               "d": "the box on d_hat"}  # fmt: skip
+
+
+def _projections(a: dict) -> str:
+    """When each projection of the run acted: its total time and first-last span [s]."""
+    t, parts = a["t"], []
+    for k in sorted(x for x in a if x.startswith("est_proj_")):
+        on = np.nonzero(np.diff(a[k]) > 0)[0]
+        name = _PROJ_NAMES.get(k[9:].removesuffix("_time"), k[9:])
+        if on.size:
+            parts.append(f"{name} {ms.fmt3(float(a[k][-1]))} s (between {t[on[0]]:.2f} and "
+                         f"{t[on[-1] + 1]:.2f} s)")
+    return ", ".join(parts) or "no projection"
+
+
+def _per_profile(key: str, scen: str, text) -> Callable[[Context], str]:
+    """A cause made of ``text(arrays)`` for each completed profile of run ch5.key.scen."""
 
     def cause(ctx) -> str:
         parts = []
         for prof in ("printed", "flown"):
             d = ctx.get(f"ch5.{key}.{scen}.{prof}")
-            if d is None or d.status != "completed":
-                continue
-            a = d.arrays
-            a_err = abs(a["est_a_hat"][-1] * a["truth_m"][-1] - 1.0)
-            proj = sum(float(a[k][-1]) for k in a if k.startswith("est_proj_"))
-            sat = float(np.mean(a["saturated"]))
-            parts.append(f"as {prof}: |a_hat - a|/a = {ms.fmt3(a_err)} at the end, the "
-                         f"projections acted {ms.fmt3(proj)} s, the rotors saturated "
-                         f"{100 * sat:.0f} % of the time")
-        return ("; ".join(parts) + ". The 3-m start loads the direction (a_hat, d_f3_hat) that "
+            if d is not None and d.status == "completed":
+                parts.append(f"as {prof}: {text(d.arrays)}")
+        return "; ".join(parts)
+
+    return cause
+
+
+def _tracking_cause(key: str, scen: str):
+    """The measured cause of a Ch. 5 tracking claim that fails: what the estimates, the
+    projections and the rotors did (read from the runs)."""
+
+    def text(a) -> str:
+        a_err = abs(a["est_a_hat"][-1] * a["truth_m"][-1] - 1.0)
+        return (f"|a_hat - a|/a = {ms.fmt3(a_err)} at the end, the rotors saturated "
+                f"{100 * float(np.mean(a['saturated'])):.0f} % of the time; projections: "
+                f"{_projections(a)}")
+
+    measured = _per_profile(key, scen, text)
+    if scen == "pnp":
+        return measured
+
+    def cause(ctx) -> str:
+        return (measured(ctx) + ". The 3-m start loads the direction (a_hat, d_f3_hat) that "
                 "the planar figure-8 hardly excites, which Table 5.1's adaptation unloads "
                 "over minutes (docs/errata/ch5.md § Gaps in the arguments, persistence of "
                 "excitation); as flown, lambda = 0.1 slows it further (§ Full-simulator gains)")
 
     return cause
+
+
+def _projection_cause(key: str, scen: str):
+    """Which projection kept the estimates bounded, and when (read from the runs)."""
+    return _per_profile(key, scen, lambda a: _projections(a) + "; every estimate finite"
+                        if all(np.all(np.isfinite(v)) for k, v in a.items()
+                               if k.startswith("est_")) else _projections(a))  # fmt: skip
 
 
 def _est_bounded(base: str):
@@ -227,9 +264,6 @@ def _ch5_claims() -> list[Claim]:
         fixed_cause = {"cause": _tracking_cause(key, "fig8_fixed")}
         moving_cause = {"cause": _tracking_cause(key, "fig8_moving")}
         pnp_cause = {"cause": _tracking_cause(key, "pnp")}
-        est_cause = {"cause": "the thrust ceiling (u <= 2 m g) and the boxes on a_hat and "
-                     "d_hat act during the start-up from 3 m off (docs/errata/ch5.md § "
-                     "Full-simulator gains, the table of bounds); the estimates stay finite"}
         out += [
             claim(f"ch5.{key}.fig8_fixed.pos_err_converges", "ch5", f"Sec. 5.5, {name}", 2623,
                "The position tracking errors shown in Figure 5.3 converge to a small "
@@ -244,7 +278,7 @@ def _ch5_claims() -> list[Claim]:
                "(0: bounded without them); every estimate finite",
                Tolerance("<=", 0.0, "s", True, "= 0 s (bounded without projection) [ours]"),
                _est_bounded(f"ch5.{key}.fig8_fixed"), fx, figures=("fig.ch5.fig8_fixed",),
-               **kw, **est_cause),
+               cause=_projection_cause(key, "fig8_fixed"), **kw),
             claim(f"ch5.{key}.fig8_moving.pos_err_small_oscillations", "ch5",
                f"Sec. 5.5, {name}", 2625,
                "The position errors shown in Figure 5.11 exhibit small oscillations close to "
@@ -257,7 +291,7 @@ def _ch5_claims() -> list[Claim]:
                "time the projections acted [s]; every estimate finite",
                Tolerance("<=", 0.0, "s", True, "= 0 s (bounded without projection) [ours]"),
                _est_bounded(f"ch5.{key}.fig8_moving"), mv, figures=("fig.ch5.fig8_moving",),
-               **kw, **est_cause),
+               cause=_projection_cause(key, "fig8_moving"), **kw),
             claim(f"ch5.{key}.pnp.convergent", "ch5", f"Sec. 5.5, {name}", 2679,
                "It is evident that the tracking errors are convergent for the UAM-V tracking",
                "convergent", "max |e| 0.1 s before the end of each hold of Table 4.4 and at "
