@@ -28,8 +28,9 @@ Profiles (what differs between the columns of the report):
 The printed runs are continuous (the controller states inside the RK4, as the thesis's
 Simscape models; dt = 1 ms), the flown ones sampled at 1 kHz (the full simulator's
 default); all are recorded at 50 Hz. ``--quick`` shortens the horizons (figure-8 20 s,
-the eq. 4.29/4.30 runs 15 s, pick and place 35 s, IBVS 12 s, the turn 22 s, the long
-nominal runs to minutes) and keeps fewer seeds, gain levels and diagnostic runs.
+the eq. 4.29/4.30 runs 15 s, pick and place 35 s, IBVS 18 s (where the rate fit of
+eq. 3.17 ends), the turn 22 s, the long nominal runs to minutes) and keeps fewer seeds,
+gain levels and diagnostic runs.
 """
 
 from __future__ import annotations
@@ -104,7 +105,7 @@ class Horizons:
 
 def horizons(quick: bool) -> Horizons:
     if quick:
-        return Horizons(fig8=20.0, tv=15.0, pnp=35.0, ibvs=12.0, turn=22.0, seeds=(0,),
+        return Horizons(fig8=20.0, tv=15.0, pnp=35.0, ibvs=18.0, turn=22.0, seeds=(0,),
                         scales=(1, 3), observer=300.0, lowpass=60.0, outer=400.0, absc=30.0,
                         absc_gamma=30.0, absc_modified=60.0, pe_T5=150.0, psd=False,
                         all_eq429=False)  # fmt: skip
