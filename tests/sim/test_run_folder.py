@@ -44,6 +44,9 @@ def test_every_scenario_runs_end_to_end_headless(name, tmp_path):
                 "integral_abs_position_error_m_s", "saturation_fraction", "real_time_factor"):
         assert key in summary["metrics"]
     assert (out / "plots" / "pose.png").is_file()
+    if name != "hover":  # the Ch. 4 scenarios fly the thesis's IOABSC by default (make demo)
+        assert config["controller"] == "ioabsc" and "est_a_hat" in arrays
+        assert (out / "plots" / "estimates_vs_truth.png").is_file()
 
 
 def test_same_config_and_seed_give_bitwise_identical_results(tmp_path):
