@@ -13,6 +13,7 @@ out its pages only as samples are written.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -30,7 +31,7 @@ class Field:
 
     @property
     def size(self) -> int:
-        return int(np.prod(self.shape, dtype=np.int64)) if self.shape else 1
+        return math.prod(self.shape)
 
 
 class Recorder:
@@ -75,6 +76,11 @@ class Recorder:
         if active is not None:
             self.n_rec[active] = self.i + 1
         self.i += 1
+
+    def restart(self) -> None:
+        """Record from sample 0 again (a learning environment's new episode)."""
+        self.i = 0
+        self.n_rec[:] = 0
 
     def column(self, k: int, name: str) -> np.ndarray:
         """Vehicle k's recorded samples of field ``name`` (a view), (n, size)."""

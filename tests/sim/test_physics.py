@@ -113,6 +113,23 @@ def test_mixer_round_trips_inside_limits_and_clamps_outside():
     assert alloc.saturated and np.all(alloc.f == 0.0)
 
 
+def test_ideal_actuators_apply_the_commanded_wrench_beyond_the_rotor_limits():
+    """actuators = "ideal" (the thesis's simulations): the kernel row has no limits, so a
+    wrench the rotors cannot give (60 N > 4 x 9.4 N, a yaw torque beyond the drag
+    authority) is realized as commanded, never saturated; the same command saturates
+    the rotor mixer."""
+    rotors = UAM.load().rotors
+    ideal, real = Mixer(rotors, ideal=True), Mixer(rotors)
+    for u, tau in ((60.0, np.array([0.0, 0.0, 0.0])), (-5.0, np.array([1.0, -2.0, 3.0])),
+                   (20.0, np.array([0.2, 0.1, 2.0]))):  # fmt: skip
+        alloc = ideal.allocate(u, tau)
+        assert not alloc.saturated
+        assert alloc.u == pytest.approx(u, rel=1e-12, abs=1e-12)
+        np.testing.assert_allclose(alloc.tau_frd, tau, rtol=1e-12, atol=1e-12)
+        assert real.allocate(u, tau).saturated
+    assert ideal.allocate(-5.0, np.zeros(3)).f.min() < 0.0  # negative thrusts are allowed
+
+
 def test_positive_yaw_torque_spins_the_body_up_through_the_rotor_forces():
     """tau_3 > 0 (FRD) -> rotor thrusts -> forces and drag at the rotor frames -> omega_3 grows.
 
