@@ -16,7 +16,7 @@ from sim.studies.seeded_batch import check_batch_size, run_seeded_batch
 from sim.viz.live import LiveView
 from uam_pin.errors import ConfigError
 
-__all__ = ["register"]
+__all__ = ["register", "parse_sets"]
 
 
 def register(sub) -> None:
@@ -47,7 +47,9 @@ def _register_run(sub) -> None:
     )
     p.add_argument("scenario", nargs="?", help="scenario name (default: the config's, or hover)")
     p.add_argument(
-        "--controller", help=f"vehicle controller: {', '.join(CONTROLLERS)} (default: geometric)"
+        "--controller", help=f"vehicle controller: {', '.join(CONTROLLERS)} (default: the "
+        "scenario's: ioabsc for the Ch. 4 scenarios, as the thesis flew them; geometric for "
+        "hover)"
     )
     p.add_argument(
         "--arm",
@@ -110,7 +112,7 @@ def _register_run(sub) -> None:
     p.set_defaults(func=_cmd_run)
 
 
-def _parse_sets(items: list[str]) -> dict:
+def parse_sets(items: list[str]) -> dict:
     """``--set a.b=VALUE`` -> {"a": {"b": VALUE}} with VALUE parsed as TOML (else a string)."""
     out: dict = {}
     for item in items:
@@ -173,7 +175,7 @@ def _cmd_run(args) -> int:
         overrides["control_dt"] = max(args.dt, 0.001)
     if args.batch is not None:
         return _cmd_run_batch(args, overrides)
-    cfg = resolve_config(args.scenario, overrides, args.config, _parse_sets(args.set))
+    cfg = resolve_config(args.scenario, overrides, args.config, parse_sets(args.set))
     live = None
     if args.live or args.live_fast:
 
@@ -203,7 +205,7 @@ def _cmd_run_batch(args, overrides: dict) -> int:
                 f"--batch: cannot be combined with {flag} (a batch varies a scenario; "
                 "fly a case's config.toml alone with `uam run --config`)"
             )
-    sets = _parse_sets(args.set)
+    sets = parse_sets(args.set)
     cfg = resolve_config(args.scenario, overrides, None, sets)
     out = Path(args.out) if args.out else default_out_dir(cfg)
     result = run_seeded_batch(cfg, args.batch, cfg["seed"], out, sets=sets, plots=args.plots,

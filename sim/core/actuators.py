@@ -248,13 +248,23 @@ class Mixer:
     ``B`` (4, n) gives ``[u, tau_frd] = B f``; for a quadrotor it is square and
     invertible and ``allocate`` solves it exactly before clamping each rotor to
     [f_min, f_max]. The realized (u, tau) is ``B f_clamped``.
+
+    ``ideal=True`` models the actuators the thesis's simulations assume (config key
+    ``actuators = "ideal"``): no rotor limits (f_min = -inf, f_max = +inf in the row,
+    so the allocation never saturates) and the commanded (u, tau_frd) realized as
+    ``B B^+ [u, tau_frd]``, i.e. exactly up to rounding; the rotor thrusts reported are
+    ``B^+ [u, tau_frd]`` (they may be negative).
     """
 
-    def __init__(self, rotors: RotorSet):
+    def __init__(self, rotors: RotorSet, ideal: bool = False):
         self.rotors = rotors
+        self.ideal = bool(ideal)
         W = rotor_wrench_flu(rotors)
         self.B = np.vstack([W[2:3], T_FLIP @ W[3:6]])  # thrust along +z FLU, torque in FRD
-        self.f_min, self.f_max = rotors.f_min, rotors.f_max
+        if self.ideal:
+            self.f_min, self.f_max = -math.inf, math.inf
+        else:
+            self.f_min, self.f_max = rotors.f_min, rotors.f_max
         n = self.n_rot
         row = np.zeros(mixer_row_size(n))
         row[MIX_P_N], row[MIX_P_F_MIN], row[MIX_P_F_MAX] = n, self.f_min, self.f_max
