@@ -16,6 +16,7 @@ import pytest
 
 from sim.app.run import resolve_config
 from sim.cli.uam import main
+from sim.core.interrupt import STOP
 from sim.studies.seeded_batch import RANGES, case_seed, run_seeded_batch, seeded_cases
 
 HOVER = ["run", "hover", "--batch", "3", "--seed", "7", "--duration", "0.3", "--quiet"]
@@ -148,7 +149,10 @@ def test_interrupt_marks_every_unfinished_case_and_the_table(tmp_path):
             sent.append(fraction)
             os.kill(os.getpid(), signal.SIGINT)  # the batch's handler turns it into a stop
 
-    result = run_seeded_batch(base, 2, 0, tmp_path / "out", progress=progress)
+    try:
+        result = run_seeded_batch(base, 2, 0, tmp_path / "out", progress=progress)
+    finally:
+        STOP.clear()  # the flag outlives the batch (the CLI reads it); later tests must not
     assert sent and result.signum == signal.SIGINT
     rows = _rows(tmp_path / "out")
     assert [r["status"] for r in rows] == ["interrupted", "interrupted"]
