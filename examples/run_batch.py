@@ -2,7 +2,7 @@
 
     python examples/run_batch.py [--cases 32] [--duration 10] [--seed 7]
 
-``sim.app.batch.run_batch`` steps every config that can share a time grid in ONE
+``sim.run_batch`` (``sim.app.batch``) steps every config that can share a time grid in ONE
 lockstep batch (K vehicles, one loop; different gains, states, disturbances and
 initial estimates are per-vehicle rows). Each case is bitwise what it gives alone.
 """
@@ -13,7 +13,7 @@ import argparse
 
 import numpy as np
 
-from sim.app.batch import run_batch
+from sim import run_batch
 from sim.app.run import resolve_config
 
 
