@@ -193,8 +193,9 @@ def build(cfg: RunConfig) -> Setup:
     alpha_dot0 = np.asarray(aref(0.0)[1], float) if aref is not None else np.zeros(0)
     q0, v0 = initial_state(init["p_ned"], init["v_ned"], init["eta"], init["omega_frd"], alpha0,
                            alpha_dot0)  # fmt: skip
+    mixer = Mixer(uam.rotors, ideal=cfg["actuators"] == "ideal")
     case = UamCase(
-        uam=uam, controller=controller, reference=reference, mixer=Mixer(uam.rotors),
+        uam=uam, controller=controller, reference=reference, mixer=mixer,
         q0=np.asarray(q0, float), v0=np.asarray(v0, float), arm_controller=arm_ctrl,
         arm_reference=aref, disturbance=disturbance, payload=payload,
         motor_time_constant=float(cfg["motor_time_constant"]),
