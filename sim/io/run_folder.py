@@ -18,6 +18,7 @@ import os
 import subprocess
 import tomllib
 from collections.abc import Callable
+from functools import cache
 from importlib import metadata
 from pathlib import Path
 from typing import BinaryIO
@@ -111,20 +112,30 @@ def _git_commit() -> str | None:
     return out.stdout.strip() or None if out.returncode == 0 else None
 
 
-def manifest(config_toml: str, urdf_text: str, seed: int) -> dict:
-    """Versions, hashes and the git commit that produced a run."""
-    versions = {}
+@cache
+def _provenance() -> tuple[tuple[tuple[str, str | None], ...], str | None]:
+    """The package versions and the git commit of this process, looked up once: the code a
+    process runs is what it imported at start. A batch writes one manifest a case, and the
+    lookups (7 ``importlib.metadata`` parses and a ``git`` subprocess) cost ~12 ms of CPU and
+    ~30 ms of wall time each time, ~2 % of a 30 s figure-8 case in a batch (docs/sweeps.md)."""
+    versions = []
     for dist in ("uam-pin", "pin", "numpy", "scipy", "yourdfpy", "meshcat", "matplotlib"):
         try:
-            versions[dist] = metadata.version(dist)
+            versions.append((dist, metadata.version(dist)))
         except metadata.PackageNotFoundError:
-            versions[dist] = None
+            versions.append((dist, None))
+    return tuple(versions), _git_commit()
+
+
+def manifest(config_toml: str, urdf_text: str, seed: int) -> dict:
+    """Versions, hashes and the git commit that produced a run."""
+    versions, commit = _provenance()
     return {
-        "versions": versions,
+        "versions": dict(versions),
         "seed": seed,
         "config_sha256": hashlib.sha256(config_toml.encode()).hexdigest(),
         "urdf_sha256": hashlib.sha256(urdf_text.encode()).hexdigest(),
-        "git_commit": _git_commit(),
+        "git_commit": commit,
     }
 
 
