@@ -37,6 +37,7 @@ from sim.io.run_folder import (
 from sim.scenarios.config import RunConfig, load_config_file
 from sim.scenarios.registry import scenario_config
 from sim.viz.replay import write_replay_html
+from uam_pin.errors import ConfigError
 
 __all__ = ["RunOutcome", "default_out_dir", "resolve_config", "execute", "execute_batch"]
 
@@ -123,8 +124,9 @@ def execute(
     )
 
 
-def execute_batch(cfgs: list[RunConfig], out_dirs: list[Path], *, plans=None, plots: bool = False,
-                  replay: bool = False, progress=None) -> list[RunOutcome]:  # fmt: skip
+def execute_batch(cfgs: list[RunConfig], out_dirs: list[Path] | None, *, plans=None,
+                  plots: bool = False, replay: bool = False, progress=None,
+                  write: bool = True) -> list[RunOutcome]:  # fmt: skip
     """:func:`execute` for many configs at once: the state-feedback ones fly as lockstep
     batches (``sim.app.batch.run_batch``), the others (IBVS) one by one; each run folder
     is written as the case ends, and is what :func:`execute` writes for that config
@@ -134,6 +136,10 @@ def execute_batch(cfgs: list[RunConfig], out_dirs: list[Path], *, plans=None, pl
         cfgs, out_dirs: the configs and their run folders.
         plans: their validated flights (``sim.app.flights.flight_for``), if made already.
         progress: optional callable(fraction) of the batch's progress.
+        write: False flies the state-feedback configs and writes nothing (``out_dirs`` may
+            be None; the outcomes' ``out_dir`` is None): ``uam sweep --no-run-folders``
+            keeps only the outcome, and result.npz alone cost 40 % of a batch of 30 s
+            figure-8 cases (docs/sweeps.md). The status, reason and metrics are the same.
 
     Returns:
         The outcomes, in the order of ``cfgs`` (None for one a stop request left unrun);
@@ -145,9 +151,13 @@ def execute_batch(cfgs: list[RunConfig], out_dirs: list[Path], *, plans=None, pl
     plans = [flight_for(cfg) for cfg in cfgs] if plans is None else list(plans)
     outcomes: list[RunOutcome | None] = [None] * len(cfgs)
     engine = [i for i, p in enumerate(plans) if isinstance(p, StateFeedbackFlight)]
+    if not write and len(engine) < len(plans):
+        raise ConfigError("execute_batch(write=False): only state-feedback configs fly "
+                          "without a run folder (IBVS runs alone, by execute)")  # fmt: skip
+    out_dirs = list(out_dirs) if write else [None] * len(cfgs)
     with stop_on_signals() as stop:
         texts = {}
-        for i in engine:
+        for i in engine if write else ():
             out_dirs[i] = prepare_out_dir(Path(out_dirs[i]))
             texts[i] = cfgs[i].to_toml()
             write_atomic(out_dirs[i] / "config.toml", texts[i])
@@ -155,7 +165,8 @@ def execute_batch(cfgs: list[RunConfig], out_dirs: list[Path], *, plans=None, pl
         def take(j: int, case) -> None:
             i = engine[j]
             flight = plans[i].flight_of(case)
-            _write_flight(cfgs[i], texts[i], out_dirs[i], flight, plots, replay, stop)
+            if write:
+                _write_flight(cfgs[i], texts[i], out_dirs[i], flight, plots, replay, stop)
             outcomes[i] = RunOutcome(out_dirs[i], flight.status, flight.reason, flight.metrics,
                                      flight.wall_time_s, stop.signum)  # fmt: skip
 

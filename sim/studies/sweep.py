@@ -88,7 +88,7 @@ from pathlib import Path
 import numpy as np
 
 from controllers import CONTROLLERS
-from sim.app.flights import flight_for
+from sim.app.flights import StateFeedbackFlight, flight_for
 from sim.app.run import execute, execute_batch
 from sim.core.status import RunStatus
 from sim.io.run_folder import prepare_out_dir, write_atomic
@@ -594,7 +594,10 @@ def run_cases_batch(cases: list[Case], cases_dir: str, keep_runs: bool = True) -
             outs.append(root / case.case_id)
         if todo:
             try:
-                outcomes = execute_batch(cfgs, outs, plans=plans)
+                # --no-run-folders: the engine's flights write nothing at all (IBVS
+                # ones still run alone into the temporary folder)
+                write = keep_runs or not all(isinstance(p, StateFeedbackFlight) for p in plans)
+                outcomes = execute_batch(cfgs, outs, plans=plans, write=write)
             except Exception:  # noqa: BLE001 - find the case that fails: each alone
                 outcomes = None
             for n, j in enumerate(todo):

@@ -16,6 +16,7 @@ from sim.studies.sweep import (
     pack_cases,
     parse_spec,
     run_case,
+    run_cases_batch,
     run_sweep,
 )
 from sim.studies.sweep_report import read_table
@@ -113,6 +114,18 @@ def test_no_run_folders_and_the_report_work_on_batches(tmp_path):
                for r in result.records)  # fmt: skip
     rows = read_table(result.table)
     assert len(rows) == 16 and "batch_size" in rows[0]
+
+
+def test_a_batch_without_run_folders_writes_nothing_and_gives_the_same_rows(batched, tmp_path):
+    spec, _, result = batched
+    by_id = {r["case_id"]: r for r in result.records}
+    cases = expand_cases(spec)
+    (tmp_path / "cases").mkdir()
+    bare = run_cases_batch(cases, str(tmp_path / "cases"), keep_runs=False)
+    assert [_row(r) for r in bare] == [
+        {k: v for k, v in _row(by_id[c.case_id]).items() if k != "success"} for c in cases]
+    assert not any((tmp_path / "cases").iterdir())
+    assert {r["status"] for r in bare} >= {"completed", "diverged"}
 
 
 def test_the_monte_carlo_example_is_1000_cases_in_full_batches():
