@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uam_pin.errors import UnknownArmError
-from uam_pin.paths import URDF_DIR, example_robot_data_share
+from uam_pin.paths import example_robot_data_share, project_urdf
 
 __all__ = ["ArmSpec", "KNOWN_ARMS", "KNOWN_VEHICLES", "arm_spec", "vehicle_path"]
 
@@ -65,7 +65,7 @@ _PI = 3.141592653589793
 _ARMS = {
     "thesis": lambda: ArmSpec(
         "thesis",
-        URDF_DIR / "thesis_arm_2dof.urdf",
+        project_urdf("thesis_arm_2dof.urdf"),
         root="arm_mount",
         ee_frame="end_effector",
         note="Table 4.2; mount 0.05 m below the centre (Fig. 4.1).",
@@ -140,7 +140,7 @@ def vehicle_path(vehicle: str | Path) -> Path:
     """The URDF path of a known vehicle name or a file."""
     key = str(vehicle)
     if key in KNOWN_VEHICLES:
-        return URDF_DIR / KNOWN_VEHICLES[key]
+        return project_urdf(KNOWN_VEHICLES[key])
     path = Path(key)
     if not path.is_file():
         raise UnknownArmError(
