@@ -59,6 +59,26 @@ ARM_AUTHORITY_FRACTION = 0.1
 ArmRefTuple = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 
+def _limits(lower, upper) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits [rad]: (n,) each, no NaN, lower < upper; +-inf is an unlimited side."""
+    lower = np.atleast_1d(np.asarray(lower, dtype=float))
+    upper = np.atleast_1d(np.asarray(upper, dtype=float))
+    if lower.ndim != 1 or upper.shape != lower.shape:
+        raise ConfigError(
+            f"joint limits: expected two (n,) arrays, got {lower.shape}, {upper.shape}"
+        )
+    if np.any(np.isnan(lower)) or np.any(np.isnan(upper)):
+        raise ConfigError(f"joint limits: NaN in {lower} .. {upper}")
+    bad = np.nonzero(~(upper > lower))[0]
+    if bad.size:
+        i = int(bad[0])
+        raise ConfigError(
+            f"joint limits: joint {i} has upper {upper[i]:g} <= lower {lower[i]:g}; a movable "
+            "joint needs lower < upper (uam_pin treats URDF limits [0, 0] as unlimited)"
+        )
+    return lower, upper
+
+
 def _vec(name: str, value, n: int | None = None) -> np.ndarray:
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
@@ -283,8 +303,7 @@ def check_within_limits(
         ConfigError: naming the first joint and time where the profile is out of
             its limits, with the value and the limits.
     """
-    lower = _vec("lower", lower)
-    upper = _vec("upper", upper, lower.shape[0])
+    lower, upper = _limits(lower, upper)
     for t in np.asarray(t_grid, dtype=float).reshape(-1):
         alpha = np.asarray(aref(float(t))[0], dtype=float)
         if alpha.shape != lower.shape:
@@ -305,10 +324,7 @@ def check_within_limits(
 def safe_fixed_pose(lower, upper, preferred=None, margin: float = 0.1) -> np.ndarray:
     """A pose strictly inside the limits: ``preferred`` (default zeros) clipped to
     [lower + m, upper - m] with m = min(margin, 0.25 (upper - lower)) per joint."""
-    lower = _vec("lower", lower)
-    upper = _vec("upper", upper, lower.shape[0])
-    if np.any(upper <= lower):
-        raise ConfigError(f"joint limits: upper must exceed lower, got {lower} .. {upper}")
+    lower, upper = _limits(lower, upper)
     m = np.minimum(margin, 0.25 * (upper - lower))
     pref = (
         np.zeros_like(lower) if preferred is None else _vec("preferred", preferred, lower.shape[0])
@@ -331,8 +347,7 @@ def generic_moving_arm(
     frequency ``omega0 (1 + 0.3 i)`` (distinct per joint, so the motion is not
     a single mode), phase ``i pi / 3``.
     """
-    lower = _vec("lower", lower)
-    upper = _vec("upper", upper, lower.shape[0])
+    lower, upper = _limits(lower, upper)
     c = safe_fixed_pose(lower, upper) if center is None else _vec("center", center, lower.shape[0])
     room = np.minimum(c - lower, upper - c) - margin
     amp = np.clip(room, 0.0, max_amplitude)

@@ -4,6 +4,16 @@ The arm's root link is fixed to the vehicle's root link (the FLU body frame at t
 geometric centre) by a ``fixed`` joint named ``arm_mount_joint`` whose origin is the
 mount placement. Arm link and joint names that collide with the vehicle's get an
 ``arm__`` prefix.
+
+Unlimited arm joints: Pinocchio models a ``continuous`` joint with two coordinates
+(cos, sin; nq = 2 for nv = 1), while the thesis coordinates are joint angles, one
+per DOF. A ``continuous`` joint is therefore written as a ``revolute`` joint
+without bounds, and listed in ``ComposedUrdf.unlimited_joints``; so are revolute
+and prismatic joints whose URDF gives no usable bounds (no ``<limit>``, no
+``lower``/``upper``, ``lower == upper`` such as the ``[0, 0]`` that CAD exporters
+write when no limit was set, or an infinite bound, which Pinocchio's parser
+rejects). ``uam_pin.UAM`` gives them the limits (-inf, inf) and warns about every
+one that is not ``continuous``.
 """
 
 from __future__ import annotations
@@ -38,6 +48,9 @@ class ComposedUrdf:
     package_dirs: tuple[str, ...]
     missing_meshes: tuple[str, ...]
     vehicle_mass: float
+    #: (joint name, why it is unlimited) for each arm joint without bounds
+    #: ("continuous", "limits [0, 0]", ...): see the module docstring.
+    unlimited_joints: tuple[tuple[str, str], ...] = ()
 
 
 def rpy_matrix(xyz, rpy) -> np.ndarray:
@@ -125,6 +138,47 @@ def _prepare_arm(robot: yourdfpy.Robot, spec: ArmSpec, taken: set[str]) -> tuple
     return renames.get(root, root), renames
 
 
+def _unbounded_reason(joint) -> str | None:
+    """Why a movable joint has no usable bounds (None: it has them)."""
+    if joint.type == "continuous":
+        return "continuous"
+    if joint.type not in ("revolute", "prismatic"):
+        return None
+    limit = joint.limit
+    if limit is None:
+        return "no <limit> element"
+    if limit.lower is None or limit.upper is None:
+        return "no lower/upper in its <limit>"
+    lower, upper = float(limit.lower), float(limit.upper)
+    if lower == upper or not (np.isfinite(lower) and np.isfinite(upper)):
+        return f"limits [{lower:g}, {upper:g}]"
+    return None
+
+
+def _free_unbounded_joints(robot: yourdfpy.Robot) -> tuple[tuple[str, str], ...]:
+    """Write every arm joint without usable bounds as an unbounded 1-DOF joint.
+
+    ``continuous`` becomes ``revolute`` (one angle, not Pinocchio's cos/sin pair);
+    the bounds are dropped (Pinocchio then reads [0, 0]; ``uam_pin.UAM`` replaces
+    them with (-inf, inf)). Returns (joint name, reason) per joint changed.
+    """
+    import yourdfpy
+
+    out = []
+    for joint in robot.joints:
+        reason = _unbounded_reason(joint)
+        if reason is None:
+            continue
+        old = joint.limit
+        joint.type = "revolute" if joint.type == "continuous" else joint.type
+        joint.limit = yourdfpy.Limit(
+            effort=0.0 if old is None or old.effort is None else old.effort,
+            velocity=0.0 if old is None or old.velocity is None else old.velocity,
+        )
+        out.append((joint.name, reason))
+    return tuple(out)
+
+
 def _package_dirs() -> tuple[str, ...]:
     share = example_robot_data_share()
     return (str(share),) if share is not None else ()
@@ -177,10 +231,12 @@ def compose(
     missing = _resolve_meshes(vehicle, Path(vehicle_path).parent, package_dirs)
     arm_root = None
     ee_frame = None
+    unlimited: tuple[tuple[str, str], ...] = ()
     if arm is not None:
         arm_robot = read_urdf(arm.path, role="arm")
         taken = {link.name for link in vehicle.links} | {j.name for j in vehicle.joints}
         arm_root, renames = _prepare_arm(arm_robot, arm, taken)
+        unlimited = _free_unbounded_joints(arm_robot)
         missing += _resolve_meshes(arm_robot, Path(arm.path).parent, package_dirs)
         xyz = arm.mount_xyz if mount_xyz is None else mount_xyz
         rpy = arm.mount_rpy if mount_rpy is None else mount_rpy
@@ -209,7 +265,14 @@ def compose(
     if isinstance(xml, bytes):
         xml = xml.decode()
     return ComposedUrdf(
-        xml, root, arm_root, ee_frame, package_dirs, tuple(missing), float(vehicle_mass)
+        xml,
+        root,
+        arm_root,
+        ee_frame,
+        package_dirs,
+        tuple(missing),
+        float(vehicle_mass),
+        unlimited,
     )
 
 
@@ -233,9 +296,7 @@ def dynamics_only_urdf(text: str, root_link: str) -> str:
 
     import yourdfpy
 
-    urdf = yourdfpy.URDF.load(
-        io.BytesIO(text.encode()), build_scene_graph=False, load_meshes=False
-    )
+    urdf = yourdfpy.URDF.load(io.BytesIO(text.encode()), build_scene_graph=False, load_meshes=False)
     robot = copy.deepcopy(urdf.robot)
     for link in robot.links:
         link.visuals = []
@@ -245,7 +306,10 @@ def dynamics_only_urdf(text: str, root_link: str) -> str:
     robot.joints.insert(
         0,
         yourdfpy.Joint(
-            name="world_to_base", type="floating", parent="world", child=root_link,
+            name="world_to_base",
+            type="floating",
+            parent="world",
+            child=root_link,
             origin=np.eye(4),
         ),
     )

@@ -25,7 +25,7 @@ from pathlib import Path
 
 __all__ = ["compose_cached", "cache_dir", "cache_key"]
 
-_VERSION = "1"
+_VERSION = "2"  # 2: ComposedUrdf.unlimited_joints
 _HERE = Path(__file__).resolve().parent
 _MESH_RE = re.compile(r'filename="([^"]+)"')
 
@@ -130,6 +130,7 @@ def _from_json(data: dict):
         package_dirs=tuple(data["package_dirs"]),
         missing_meshes=tuple(data["missing_meshes"]),
         vehicle_mass=float(data["vehicle_mass"]),
+        unlimited_joints=tuple((str(n), str(r)) for n, r in data["unlimited_joints"]),
     )
     if composed.missing_meshes:  # the same warning as a fresh composition
         warnings.warn(

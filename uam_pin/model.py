@@ -12,6 +12,7 @@ They are computed from Pinocchio through the velocity map ``v_pin = J(x) xdot`` 
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -47,10 +48,21 @@ class UAM:
     ``ee_frame``, ``arm_lower``/``arm_upper`` [rad].
     """
 
-    def __init__(self, composed, vehicle_file: Path, arm_name: str | None, rotors_cfg: dict):
+    def __init__(
+        self,
+        composed,
+        vehicle_file: Path,
+        arm_name: str | None,
+        rotors_cfg: dict,
+        arm_file: Path | None = None,
+    ):
         self.urdf: str = composed.text
         self.vehicle_file = Path(vehicle_file)
+        self.arm_file = None if arm_file is None else Path(arm_file)
         self.arm_name = arm_name
+        #: the ArmSpec (None: bare vehicle) and the mount flown ({"xyz", "rpy"}), set by load.
+        self.arm_spec = None
+        self.mount: dict | None = None
         self.root_link = composed.root_link
         self.ee_frame: str | None = composed.ee_frame
         self.package_dirs = composed.package_dirs
@@ -59,12 +71,21 @@ class UAM:
         self.model.gravity.linear = np.array([0.0, 0.0, -GRAVITY])
         self.data: pin.Data = self.model.createData()
         if self.model.nq != self.model.nv + 1:
+            wide = [
+                self.model.names[i]
+                for i in range(2, self.model.njoints)
+                if self.model.joints[i].nq != self.model.joints[i].nv
+            ]
             raise UrdfError(
-                f"{vehicle_file}: the arm has joints with more coordinates than DOF "
-                "(continuous or spherical joints); use revolute or prismatic joints"
+                f"{self.arm_file or vehicle_file}: arm joints {wide} have more coordinates "
+                "than degrees of freedom (e.g. spherical joints); the thesis coordinates "
+                "need one angle per joint: use revolute, continuous or prismatic joints"
             )
         self.n_arm = self.model.nv - 6
         self.arm_joint_names = [self.model.names[i] for i in range(2, self.model.njoints)]
+        #: joint name -> why it has no bounds (see uam_pin.compose); limits (-inf, inf).
+        self.unlimited_joints: dict[str, str] = dict(getattr(composed, "unlimited_joints", ()))
+        self._unbound_joints()
         self.arm_lower = np.array(self.model.lowerPositionLimit[7:])
         self.arm_upper = np.array(self.model.upperPositionLimit[7:])
         self.vehicle_mass = composed.vehicle_mass
@@ -74,6 +95,24 @@ class UAM:
         self.rotors = self._rotor_set(rotors_cfg)
         if self.ee_frame is not None and not self.model.existFrame(self.ee_frame):
             raise UrdfError(f"{vehicle_file}: end-effector frame {self.ee_frame!r} not found")
+
+    def _unbound_joints(self) -> None:
+        """Limits (-inf, inf) for the unlimited joints; a warning for each guessed one."""
+        guessed = []
+        for name, reason in self.unlimited_joints.items():
+            q_index = 7 + self.arm_joint_names.index(name)
+            self.model.lowerPositionLimit[q_index] = -np.inf
+            self.model.upperPositionLimit[q_index] = np.inf
+            if reason != "continuous":
+                guessed.append(f"{name!r} ({reason})")
+        if guessed:
+            warnings.warn(
+                f"{self.arm_file or 'arm URDF'}: joint{'s' if len(guessed) > 1 else ''} "
+                f"{', '.join(guessed)} without usable bounds: flown as unlimited; give "
+                "<limit lower=... upper=...> to bound them",
+                UserWarning,
+                stacklevel=4,
+            )
 
     # ------------------------------------------------------------------ building
     @classmethod
@@ -112,7 +151,19 @@ class UAM:
         xyz = None if "xyz" not in mount else _as_vector("mount.xyz", mount["xyz"], 3)
         rpy = None if "rpy" not in mount else _as_vector("mount.rpy", mount["rpy"], 3)
         composed = compose_cached(vpath, spec, xyz, rpy)  # warm: no yourdfpy import
-        uam = cls(composed, vpath, None if spec is None else spec.name, load_rotor_sidecar(vpath))
+        uam = cls(
+            composed,
+            vpath,
+            None if spec is None else spec.name,
+            load_rotor_sidecar(vpath),
+            arm_file=None if spec is None else spec.path,
+        )
+        uam.arm_spec = spec
+        if spec is not None:  # the placement flown: the option given, else the arm's default
+            uam.mount = {
+                "xyz": tuple(spec.mount_xyz if xyz is None else xyz),
+                "rpy": tuple(spec.mount_rpy if rpy is None else rpy),
+            }
         if not 0.0 < hover_limit <= 1.0:
             raise InputError(f"hover_limit must be in (0, 1], got {hover_limit}")
         if check_thrust:
@@ -375,7 +426,18 @@ class UAM:
             f"  DOF              6 + {self.n_arm} (nq = {self.nq}, nv = {self.nv})",
         ]
         for name, lo, hi in zip(self.arm_joint_names, self.arm_lower, self.arm_upper, strict=True):
-            lines.append(f"  joint {name:<28s} [{lo: .3f}, {hi: .3f}] rad")
+            why = self.unlimited_joints.get(name)
+            if why is None:
+                lines.append(f"  joint {name:<28s} [{lo: .3f}, {hi: .3f}] rad")
+            elif why == "continuous":
+                lines.append(f"  joint {name:<28s} continuous (unlimited)")
+            else:
+                lines.append(f"  joint {name:<28s} unlimited (URDF: {why})")
+        if self.mount is not None:
+            xyz, rpy = (", ".join(f"{v:g}" for v in self.mount[k]) for k in ("xyz", "rpy"))
+            lines.append(f"  arm mount        xyz [{xyz}] m, rpy [{rpy}] rad (FLU)")
+            if self.arm_spec is not None and self.arm_spec.note:
+                lines.append(f"                   {self.arm_spec.note}")
         lines.append(f"  end effector     {self.ee_frame}")
         lines.append(f"  rotors           {', '.join(self.rotors.frames)}")
         frames = [f.name for f in self.model.frames if f.type == pin.FrameType.BODY]

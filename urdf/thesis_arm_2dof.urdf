@@ -47,12 +47,12 @@
     <axis xyz="0 -1 0"/>
     <limit lower="-3.14159" upper="3.14159" effort="5" velocity="10"/>
   </joint>
-  <joint name="arm_joint2" type="revolute">
+  <joint name="arm_joint2" type="continuous">
     <parent link="arm_link1"/>
     <child link="arm_link2"/>
     <origin xyz="0 0 -0.2" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-1000" upper="1000" effort="5" velocity="20"/>
+    <limit effort="5" velocity="20"/>
   </joint>
   <joint name="end_effector_joint" type="fixed">
     <parent link="arm_link2"/>

@@ -442,8 +442,8 @@ THESIS_ARM = (REPO / "urdf/thesis_arm_2dof.urdf").read_text()
 @pytest.mark.parametrize(
     ("case", "edit", "exc", "names"),
     [
-        ("mimic", ('<axis xyz="0 -1 0"/>\n    <limit lower="-1000"',
-                   '<axis xyz="0 -1 0"/><mimic joint="arm_joint1"/>\n    <limit lower="-1000"'),
+        ("mimic", ('<axis xyz="0 -1 0"/>\n    <limit effort="5"',
+                   '<axis xyz="0 -1 0"/><mimic joint="arm_joint1"/>\n    <limit effort="5"'),
          UnsupportedJointError, ("arm_joint2", "mimic")),
         ("lost_parent", ('<parent link="arm_link1"/>', '<parent link="arm_link_one"/>'),
          UrdfTreeError, ("arm_joint2", "arm_link_one")),
