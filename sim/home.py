@@ -383,7 +383,8 @@ def home_configuration(
     if best is None:
         raise ConfigError(
             "home configuration: no start reached a pose below the mount plane and clear of the "
-            "airframe; check the mount placement or lower depth_margin/clearance"
+            "airframe; check the mount placement (mount.rpy, mount.xyz) or lower "
+            "depth_margin/clearance"
         )
     alpha = best[1]
     fm = first_moment(uam, alpha)
@@ -462,7 +463,9 @@ def hanging_pose(uam, preferred=None, clearance: float = 0.01) -> np.ndarray:
     if not np.all(margins(alpha) >= -1e-6):
         raise ConfigError(
             f"hanging pose: SLSQP ended at a pose that is not clear of the airframe "
-            f"({res.message}); check the mount placement of arm {uam.arm_name!r}"
+            f"({res.message}); check the mount placement of arm {uam.arm_name!r}: "
+            "mount.rpy turns it (--set 'mount.rpy=[3.14159,0,0]' hangs an arm that points "
+            "up), mount.xyz moves it"
         )
     _HANGING[key] = alpha
     return alpha.copy()

@@ -117,7 +117,11 @@ def arm_spec(arm: str | Path) -> ArmSpec:
     """The ArmSpec of a known arm name or of a URDF file path.
 
     A file path becomes an arm whose root is its URDF root link and whose end
-    effector is its last link, mounted 0.05 m below the vehicle centre.
+    effector is its last link, mounted 0.05 m below the vehicle centre, the right
+    way up or upside down (``mount_rpy = (pi, 0, 0)``), whichever puts its centre
+    of mass at the zero pose below its root: an arm must hang under the airframe,
+    and URDFs of arms on a table point up (so100, so101 and z1 are flipped for the
+    same reason). ``mount.rpy`` overrides the choice.
 
     Raises:
         UnknownArmError: neither a known name nor an existing file.
@@ -129,10 +133,34 @@ def arm_spec(arm: str | Path) -> ArmSpec:
     if path.suffix.lower() == ".urdf" or path.exists():
         if not path.is_file():
             raise UnknownArmError(f"arm: URDF file {path} not found")
-        return ArmSpec(path.stem, path.resolve(), root="", ee_frame=None)
+        return _file_arm(path.resolve())
     raise UnknownArmError(
         f"arm: unknown arm {key!r}; known arms: {', '.join(KNOWN_ARMS)}, "
         "'none' for a bare vehicle, or a path to a .urdf file"
+    )
+
+
+def _file_arm(path: Path) -> ArmSpec:
+    """The ArmSpec of a URDF file: mounted so that it hangs (see :func:`arm_spec`)."""
+    from uam_pin.errors import UrdfError
+    from uam_pin.validate import zero_pose_com
+
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise UrdfError(f"{path}: cannot read the arm URDF ({exc})") from exc
+    _, com = zero_pose_com(text, str(path))
+    if com[2] <= 0.0:
+        return ArmSpec(path.stem, path, root="", ee_frame=None)
+    return ArmSpec(
+        path.stem,
+        path,
+        root="",
+        ee_frame=None,
+        mount_rpy=(_PI, 0.0, 0.0),
+        note=f"mounted upside down (mount.rpy = [pi, 0, 0]): at its zero pose the arm's "
+        f"centre of mass is {com[2]:.3f} m above its root link, so it would stand on the "
+        "airframe; set mount.rpy to mount it otherwise",
     )
 
 

@@ -40,6 +40,7 @@ __all__ = [
     "MOVABLE_JOINT_TYPES",
     "validate_urdf_text",
     "composite_bodies",
+    "zero_pose_com",
     "missing_meshes",
     "resolve_mesh",
 ]
@@ -473,6 +474,40 @@ def composite_bodies(text: str, source: str) -> dict[str, tuple[float, np.ndarra
     """
     tree = _parse_tree(text, source)
     return {body: _composite(members) for body, members in tree.groups.items()}
+
+
+def zero_pose_com(text: str, source: str, skip_links=()) -> tuple[float, np.ndarray]:
+    """Mass [kg] and centre of mass [m] in the root link's frame, every joint at zero.
+
+    Args:
+        text: the URDF XML text.
+        source: a name for the file in messages.
+        skip_links: links whose mass is left out (e.g. a base an arm does not carry).
+
+    Raises:
+        UrdfError: as :func:`validate_urdf_text` for syntax, numbers and tree shape.
+    """
+    tree = _parse_tree(text, source)
+    children: dict[str, list[_Joint]] = {n: [] for n in tree.links}
+    for j in tree.joints.values():
+        children[j.parent].append(j)
+    placement = {tree.root: (np.eye(3), np.zeros(3))}
+    stack = [tree.root]
+    while stack:
+        parent = stack.pop()
+        R_p, p_p = placement[parent]
+        for j in children[parent]:  # a movable joint at zero is its origin alone
+            placement[j.child] = (R_p @ _R_from_rpy(j.rpy), R_p @ j.xyz + p_p)
+            stack.append(j.child)
+    skip = set(skip_links)
+    mass, moment = 0.0, np.zeros(3)
+    for name, (R, p) in placement.items():
+        link = tree.links[name]
+        if name in skip or link.mass <= 0.0:
+            continue
+        mass += link.mass
+        moment += link.mass * (R @ link.com + p)
+    return mass, (moment / mass if mass > 0.0 else np.zeros(3))
 
 
 def validate_urdf_text(text: str, source: str, *, role: str) -> None:

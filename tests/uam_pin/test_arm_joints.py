@@ -18,6 +18,7 @@ import pinocchio as pin
 import pytest
 
 from uam_pin import UAM
+from uam_pin.arms import arm_spec
 
 REPO = Path(__file__).resolve().parents[2]
 ERD_ROBOTS = Path(
@@ -61,7 +62,7 @@ def test_continuous_joints_are_one_angle_each_and_the_same_physics_as_revolute()
 
 def test_continuous_matches_pinocchios_cos_sin_model_of_the_same_urdf():
     """Our one-angle joint is Pinocchio's continuous joint at (cos a, sin a)."""
-    ours, _ = _load(PENDULUM_CONTINUOUS, mount={"xyz": (0, 0, 0)})
+    ours, _ = _load(PENDULUM_CONTINUOUS, mount={"xyz": (0, 0, 0), "rpy": (0, 0, 0)})
     theirs = pin.buildModelFromUrdf(str(PENDULUM_CONTINUOUS), pin.JointModelFreeFlyer())
     assert theirs.nq == 7 + 4 and theirs.nv == 8  # two coordinates per continuous joint
     alpha = np.array([0.7, -2.9])
@@ -104,3 +105,22 @@ def test_unusable_bounds_fly_unlimited_with_a_warning(tmp_path, limit, reason):
     uam, messages = _load(path)
     assert uam.unlimited_joints == {"swing": reason}
     assert any(str(path) in m and "'swing'" in m for m in messages), messages
+
+
+def _ee_z_flu(uam) -> float:
+    data = uam.model.createData()
+    pin.framesForwardKinematics(uam.model, data, uam.neutral_q())
+    return float(data.oMf[uam.model.getFrameId(uam.ee_frame)].translation[2])
+
+
+def test_an_arm_that_points_up_is_mounted_upside_down_and_mount_rpy_overrides_it():
+    spec = arm_spec(PENDULUM)
+    assert spec.mount_rpy == (math.pi, 0.0, 0.0) and "mount.rpy" in spec.note
+    uam, _ = _load(PENDULUM)
+    assert uam.mount["rpy"] == (math.pi, 0.0, 0.0)
+    assert _ee_z_flu(uam) < -0.1  # the pendulum hangs below the airframe
+    assert "mounted upside down" in uam.summary()
+    upright, _ = _load(PENDULUM, mount={"rpy": (0.0, 0.0, 0.0)})
+    assert _ee_z_flu(upright) > 0.05  # above the body origin: through the airframe
+    # an arm that already hangs (the thesis arm, as a file) keeps the identity mount
+    assert arm_spec(REPO / "urdf/thesis_arm_2dof.urdf").mount_rpy == (0.0, 0.0, 0.0)
