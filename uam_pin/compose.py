@@ -135,6 +135,16 @@ def _prepare_arm(robot: yourdfpy.Robot, spec: ArmSpec, taken: set[str]) -> tuple
         joint.name = renames.get(joint.name, joint.name)
         joint.parent = renames.get(joint.parent, joint.parent)
         joint.child = renames.get(joint.child, joint.child)
+    # A joint named like a link (Z1's fixed joint and link "gripperStator") gives two
+    # Pinocchio frames of one name, and getFrameId(name) then raises: the joint yields.
+    names = {link.name for link in robot.links} | taken
+    for joint in robot.joints:
+        if joint.name in {link.name for link in robot.links}:
+            new = f"{joint.name}_joint"
+            while new in names:
+                new += "_"
+            names.add(new)
+            joint.name = new
     return renames.get(root, root), renames
 
 
