@@ -18,6 +18,7 @@ __all__ = ["ArmSpec", "KNOWN_ARMS", "KNOWN_VEHICLES", "arm_spec", "vehicle_path"
 KNOWN_VEHICLES: dict[str, str] = {
     "thesis": "thesis_quadrotor.urdf",  # Table 4.1
     "ibvs": "ibvs_quadrotor.urdf",  # Table 3.2
+    "hexarotor": "hexarotor.urdf",  # not in the thesis: a heavy-lift vehicle for z1
 }
 
 
@@ -105,7 +106,8 @@ _ARMS = {
         ee_frame="gripperStator",
         drop_links=("world",),
         mount_rpy=(_PI, 0.0, 0.0),
-        note="Unitree Z1 (about 5 kg): too heavy for the thesis vehicle.",
+        note="Unitree Z1 (about 5.2 kg): too heavy for the thesis vehicle (178 % of its "
+        "thrust); fly it on vehicle 'hexarotor' (51 %).",
     ),
 }
 

@@ -128,10 +128,12 @@ class UAM:
         """Compose a vehicle and an arm and build the model.
 
         Args:
-            vehicle: "thesis" (Table 4.1), "ibvs" (Table 3.2) or a URDF path with a
-                rotor sidecar (.toml) beside it.
-            arm: a known arm name ("thesis", "flying_arm_2", "so100", "so101", "z1"),
-                a URDF path, or None / "none" for the bare vehicle.
+            vehicle: "thesis" (Table 4.1), "ibvs" (Table 3.2), "hexarotor" (a heavy-lift
+                vehicle, not in the thesis, that carries z1) or a URDF path with a rotor
+                sidecar (.toml) beside it.
+            arm: a known arm name ("thesis", "flying_arm_2", "so100", "so101", or "z1"
+                on vehicle "hexarotor"), a URDF path, or None / "none" for the bare
+                vehicle.
             mount: ``{"xyz": (x, y, z), "rpy": (r, p, y)}`` placement of the arm root
                 in the body FLU frame [m], [rad]; missing keys take the arm's default.
             check_thrust: refuse a UAM whose hover needs more than ``hover_limit``
@@ -205,8 +207,8 @@ class UAM:
                 f"UAM {self.name!r} weighs {weight:.1f} N ({self.total_mass:.3f} kg) but its "
                 f"rotors give at most {self.rotors.total_f_max:.1f} N: hovering needs "
                 f"{100 * ratio:.0f} % of the maximum thrust, above the {100 * hover_limit:.0f} % "
-                "limit. Use a lighter arm or a stronger vehicle, or pass check_thrust=False "
-                "(--no-thrust-check) to fly it anyway."
+                "limit. Use a lighter arm or a stronger vehicle (vehicle 'hexarotor' gives "
+                "180 N), or pass check_thrust=False (--no-thrust-check) to fly it anyway."
             )
         return ratio
 

@@ -54,8 +54,15 @@ def test_z1_is_refused_with_both_numbers_and_the_override_works():
         UAM.load(arm="z1")
     msg = str(err.value)
     assert "66.9 N" in msg and "37.6 N" in msg and "80 %" in msg
+    assert "'hexarotor'" in msg  # the vehicle that carries it is named
     heavy = UAM.load(arm="z1", check_thrust=False)
     assert heavy.total_mass * GRAVITY > heavy.rotors.total_f_max
+
+
+def test_z1_hovers_on_the_shipped_hexarotor_at_half_its_thrust():
+    uam = UAM.load(vehicle="hexarotor", arm="z1")
+    assert len(uam.rotors.frames) == 6
+    assert uam.check_thrust_to_weight() == pytest.approx(0.513, abs=1e-3)
 
 
 def test_hover_limit_is_configurable():
