@@ -451,24 +451,40 @@ def hanging_pose(uam, preferred=None, clearance: float = 0.01) -> np.ndarray:
     def margins(a):
         return clearance_margins(uam, a, 0.0, clearance, ko, mask)
 
-    res = minimize(
-        objective,
-        a0,
-        method="SLSQP",
-        bounds=list(zip(lo, hi, strict=True)),
-        constraints=[{"type": "ineq", "fun": margins}],
-        options={"maxiter": 200, "ftol": 1e-12},
-    )
-    alpha = np.clip(res.x, lo, hi)
-    if not np.all(margins(alpha) >= -1e-6):
-        raise ConfigError(
-            f"hanging pose: SLSQP ended at a pose that is not clear of the airframe "
-            f"({res.message}); check the mount placement of arm {uam.arm_name!r}: "
-            "mount.rpy turns it (--set 'mount.rpy=[3.14159,0,0]' hangs an arm that points "
-            "up), mount.xyz moves it"
+    def solve(start):
+        res = minimize(
+            objective,
+            start,
+            method="SLSQP",
+            bounds=list(zip(lo, hi, strict=True)),
+            constraints=[{"type": "ineq", "fun": margins}],
+            options={"maxiter": 200, "ftol": 1e-12},
         )
+        alpha = np.clip(res.x, lo, hi)
+        return alpha, bool(np.all(margins(alpha) >= -1e-6)), res.message
+
+    alpha, clear, message = solve(a0)
+    if not clear:
+        # From a0 alone SLSQP can stall in the keep-out (Kinova's zero pose lies outside
+        # its limits, so a0 is folded into the airframe): the middle of the limits, then
+        # seeded random starts; the best clear pose wins.
+        rng = np.random.default_rng(0)
+        starts = [0.5 * (lo + hi)] + [rng.uniform(lo, hi) for _ in range(_HANGING_RESTARTS)]
+        found = [sol for sol in map(solve, starts) if sol[1]]
+        if not found:
+            raise ConfigError(
+                f"hanging pose: SLSQP ended at a pose that is not clear of the airframe from "
+                f"{len(starts) + 1} starts ({message}); check the mount placement of arm "
+                f"{uam.arm_name!r}: mount.rpy turns it (--set 'mount.rpy=[3.14159,0,0]' "
+                "hangs an arm that points up), mount.xyz moves it"
+            )
+        alpha = min(found, key=lambda sol: objective(sol[0]))[0]
     _HANGING[key] = alpha
     return alpha.copy()
+
+
+#: Extra random starts of :func:`hanging_pose` when the one from ``preferred`` fails.
+_HANGING_RESTARTS = 8
 
 
 def compare_with_thesis(uam, alpha_thesis=(-math.pi / 4, 3 * math.pi / 4)) -> dict:
