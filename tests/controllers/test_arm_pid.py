@@ -98,7 +98,8 @@ def test_2dof_double_integrator_tracks_moving_profile_error_shrinks():
 
 def test_default_gains_track_thesis_arm_moving_profile_on_fixed_base():
     """Real link inertias and gravity (Pinocchio ABA on the thesis arm URDF, vehicle level)."""
-    model = pin.buildModelFromUrdf(str(ARM_URDF))
+    # joint 2 is continuous: one angle (not Pinocchio's cos/sin pair), as uam_pin composes it
+    model = pin.buildModelFromXML(ARM_URDF.read_text().replace('"continuous"', '"revolute"'))
     model.gravity.linear = np.array([0.0, 0.0, -9.81])  # FLU, level vehicle
     data = model.createData()
 
@@ -135,7 +136,8 @@ def _zoh_spectral_radius(joint_inertia, kp, ki, kd, dt=1e-3):
 
 def test_default_gains_are_stable_sampled_at_1khz_for_every_elbow_angle():
     """The coupled inertia has a light mode (~4.7e-4 kg m^2): a large distal kd aliases."""
-    model = pin.buildModelFromUrdf(str(ARM_URDF))
+    # joint 2 is continuous: one angle (not Pinocchio's cos/sin pair), as uam_pin composes it
+    model = pin.buildModelFromXML(ARM_URDF.read_text().replace('"continuous"', '"revolute"'))
     data = model.createData()
     inertia = _fixed_base_inertia(model, data)
     pid = ArmPID(2)
