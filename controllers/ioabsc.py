@@ -671,26 +671,28 @@ class IOABSC(KernelController):
     name = "ioabsc"
     needs_truth = False
 
-    _OPTIONS = (
-        "m_hat0_factor",
-        "J_hat0_factor",
-        "projection",
-        "a_min",
-        "filter_bandwidth",
-        "filter_damping",
-        "raw_attitude_error",
-        "differentiator",
-        "attitude_reference",
-        "a_max",
-        "d_f_max",
-        "d_tau_max",
-        "tilt_max",
-        "tilt_rate_max",
-        "z1_max",
-        "z_eta_max",
-        "yaw_in_eq44",
-        "thesis_exact",
-    )
+    #: The options of ``**options`` and their kinds (``controllers.check_controller_options``).
+    OPTIONS = {
+        "m_hat0_factor": "number",
+        "J_hat0_factor": "number",
+        "projection": "bool",
+        "a_min": "number",
+        "filter_bandwidth": "number",
+        "filter_damping": "number",
+        "raw_attitude_error": "bool",
+        "differentiator": "str",
+        "attitude_reference": "callable",
+        "a_max": "number or None",
+        "d_f_max": "number or None",
+        "d_tau_max": "number or None",
+        "tilt_max": "number or None",
+        "tilt_rate_max": "number or None",
+        "z1_max": "number or None",
+        "z_eta_max": "number or None",
+        "yaw_in_eq44": "str",
+        "thesis_exact": "bool",
+    }
+    _OPTIONS = tuple(OPTIONS)
 
     def __init__(self, m_nominal: float, J_nominal: np.ndarray, gains: dict | None = None,
                  **options):
