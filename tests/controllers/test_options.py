@@ -19,7 +19,7 @@ from controllers import (
     controller_options,
     make_controller,
 )
-from sim.cli import main
+from sim.cli.uam import main
 from uam_pin.errors import ConfigError
 
 M, J = 1.8, np.diag([0.03, 0.03, 0.05])

@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from sim.cli import main
+from sim.cli.uam import main
 from uam_pin import UAM, ThrustToWeightError
 from uam_pin.arms import KNOWN_VEHICLES
 
