@@ -14,6 +14,7 @@ same run folder.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -30,10 +31,19 @@ from sim.scenarios.build import build
 from sim.scenarios.config import RunConfig
 from sim.scenarios.ibvs import THESIS_BOUNDS, is_ibvs, lines_near_flight, scenario_for
 from sim.vision.closed_loop import ibvs_model, simulate_ibvs
+from sim.vision.closed_loop import recording_size as ibvs_recording_size
 from uam_pin import UAM
+from uam_pin.errors import ConfigError
 from uam_pin.frames import T_FLIP
 
-__all__ = ["Flight", "StateFeedbackFlight", "IbvsFlight", "flight_for"]
+__all__ = [
+    "Flight",
+    "StateFeedbackFlight",
+    "IbvsFlight",
+    "flight_for",
+    "check_recording_memory",
+    "physical_memory_bytes",
+]
 
 
 @dataclass
@@ -67,6 +77,10 @@ class StateFeedbackFlight:
     def __init__(self, cfg: RunConfig):
         self.cfg = cfg
         self.setup = build(cfg)  # all validation happens here, before any output
+        n_samples, need = self.setup.simulator.recording_size(cfg["duration"])
+        check_recording_memory(
+            cfg["duration"], cfg["output_rate"], n_samples, need, rate_option="output_rate"
+        )
 
     def fly(self, progress: bool = True, live=None) -> Flight:
         """Simulate ``cfg['duration']`` seconds.
@@ -109,6 +123,8 @@ class IbvsFlight:
         self.cfg = cfg
         self.scenario = scenario_for(cfg)  # ConfigError before any output
         self.uam = UAM.load(vehicle="ibvs", arm=None)
+        n_samples, need = ibvs_recording_size(self.scenario)
+        check_recording_memory(cfg["duration"], self.scenario.output_rate_hz, n_samples, need)
 
     def fly(self, progress: bool = True, live=None) -> Flight:
         """Simulate the scenario (no progress bar and no live view for this loop yet)."""
@@ -144,6 +160,54 @@ class IbvsFlight:
         }
         return Flight(self.uam, arrays, status, reason, wall, metrics, summary,
                       plot=lambda out: plot_ibvs(result, out))  # fmt: skip
+
+
+def check_recording_memory(
+    duration_s: float, rate_hz: float, n_samples: int, need_bytes: int, rate_option=None
+) -> None:
+    """Refuse a run whose preallocated recording would not fit in half the memory.
+
+    Args:
+        duration_s, rate_hz: the run's duration [s] and recording rate [Hz].
+        n_samples, need_bytes: what the recording would preallocate.
+        rate_option: the config key of the rate (None: the rate is fixed).
+
+    Raises:
+        ConfigError: naming duration and the rate, the memory needed, and (when the
+            rate can be set) an output rate that keeps the recording under 1 GiB.
+    """
+    total = physical_memory_bytes()
+    if total is None or need_bytes <= total / 2:
+        return
+    per_sample = need_bytes / max(n_samples, 1)
+    rate = (1 << 30) / (per_sample * duration_s)
+    if rate_option is not None and rate * duration_s >= 2:
+        fix = f"lower {rate_option} (--set {rate_option}={rate:.3g} keeps it under 1 GiB)"
+        fix += " or duration"
+    else:
+        fix = "lower duration"
+    raise ConfigError(
+        f"duration = {duration_s:g} s recorded at {rate_hz:g} Hz"
+        f"{f' ({rate_option})' if rate_option else ''}: "
+        f"the recording would hold {n_samples:.3g} samples, {_size(need_bytes)} in memory, "
+        f"more than half of this machine's {_size(total)}; {fix}"
+    )
+
+
+def physical_memory_bytes() -> int | None:
+    """This machine's physical memory [bytes] (None where the OS does not say)."""
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES"))
+    except (AttributeError, ValueError, OSError):
+        return None
+
+
+def _size(n_bytes: float) -> str:
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB", "PiB"):
+        if n_bytes < 1024 or unit == "PiB":
+            return f"{n_bytes:.3g} {unit}"
+        n_bytes /= 1024
+    return f"{n_bytes:.3g} PiB"
 
 
 def flight_for(cfg: RunConfig) -> StateFeedbackFlight | IbvsFlight:

@@ -53,6 +53,15 @@ class Recorder:
             self.a["payload_attached"] = np.zeros(n, bool)
         self.est: dict[str, np.ndarray] = {}
 
+    @staticmethod
+    def bytes_per_sample(nq, nv, n_arm, with_payload, n_rotors, n_estimates=0) -> int:
+        """Memory of one recorded sample [bytes]: every array of ``__init__`` for one
+        row, the rotor and end-effector arrays allocated on the first record, and
+        ``n_estimates`` floats of controller estimates."""
+        row = Recorder(1, nq, nv, n_arm, with_payload)
+        fixed = sum(a.nbytes for a in row.a.values() if a is not None)
+        return int(fixed + 8 * (2 * n_rotors + 3 + n_estimates))
+
     def record(
         self,
         t,

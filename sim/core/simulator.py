@@ -194,6 +194,25 @@ class Simulator:
             return pin.SE3ToXYZQUAT(pose)
         return self._payload_rest_pose
 
+    def _steps(self, duration: float) -> tuple[int, int, int]:
+        """(physics steps, steps per recorded sample, recorded samples) of a run."""
+        n_steps = int(round(duration / self.dt))
+        out_every = max(1, int(round(1.0 / (self.output_rate * self.dt))))
+        return n_steps, out_every, n_steps // out_every + 1
+
+    def recording_size(self, duration: float) -> tuple[int, int]:
+        """(samples, bytes) that :meth:`run` would preallocate for ``duration`` [s]."""
+        n_out = self._steps(duration)[2]
+        per_sample = Recorder.bytes_per_sample(
+            self.model.nq,
+            self.model.nv,
+            self.n_arm,
+            self.payload is not None,
+            len(self.mixer.rotors.frames),
+            len(self.controller.x0()),
+        )
+        return n_out, n_out * per_sample
+
     # ------------------------------------------------------------------ main loop
     def run(self, x0_q, x0_v, duration, *, progress=None, live=None) -> SimResult:
         """Simulate from (q0, v0) for ``duration`` seconds.
@@ -206,9 +225,7 @@ class Simulator:
             A SimResult whose arrays cover the valid prefix of the run.
         """
         dt = self.dt
-        n_steps = int(round(duration / dt))
-        out_every = max(1, int(round(1.0 / (self.output_rate * dt))))
-        n_out = n_steps // out_every + 1
+        n_steps, out_every, n_out = self._steps(duration)
         q, v = np.array(x0_q, float), np.array(x0_v, float)
         xc = np.array(self.controller.x0(), float)
         xa = (

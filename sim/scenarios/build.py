@@ -52,11 +52,21 @@ def _reference(cfg: RunConfig, uam):
     raise ConfigError(f"reference.kind: unknown {kind!r}; choose figure8, hover or pick-and-place")
 
 
+#: The most times at which the arm reference is checked against the joint limits.
+_LIMIT_CHECK_POINTS = 20001
+
+
 def _arm(cfg: RunConfig, uam):
     if uam.n_arm == 0:
         return None, None
     aref = arm_reference_for(uam, cfg["arm_reference"])
-    grid = np.arange(0.0, cfg["duration"] + 1e-9, 0.01)
+    # every 0.01 s, but at most _LIMIT_CHECK_POINTS times (a 1e9 s run must not hang here)
+    n = min(int(cfg["duration"] / 0.01) + 1, _LIMIT_CHECK_POINTS)
+    grid = (
+        np.arange(0.0, cfg["duration"] + 1e-9, 0.01)
+        if n < _LIMIT_CHECK_POINTS
+        else np.linspace(0.0, cfg["duration"], n)
+    )
     check_within_limits(aref, uam.arm_lower, uam.arm_upper, grid)
     gains = dict(cfg["arm_gains"])
     unknown = sorted(set(gains) - {"kp", "ki", "kd"})
@@ -116,6 +126,11 @@ def build(cfg: RunConfig) -> Setup:
     Raises:
         ConfigError / UamError subclasses for bad names or values (before any output).
     """
+    if cfg["ibvs"]:  # it would be ignored: say so instead
+        raise ConfigError(
+            f"ibvs: the [ibvs] options ({', '.join(sorted(cfg['ibvs']))}) belong to the IBVS "
+            f"scenarios (ibvs-line, ibvs-line-turn); scenario {cfg['scenario']!r} has none"
+        )
     arm = None if cfg["arm"].lower() == "none" else cfg["arm"]
     uam = UAM.load(
         vehicle=cfg["vehicle"],

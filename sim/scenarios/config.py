@@ -108,7 +108,28 @@ class RunConfig(dict):
         self["max_tilt_deg"] = positive(
             f"{source}: max_tilt_deg", self["max_tilt_deg"], error=ConfigError
         )
-        self["settle_time"] = float(self["settle_time"])
+        settle = self["settle_time"]
+        if isinstance(settle, bool) or not isinstance(settle, (int, float)) or not (
+            math.isfinite(settle) and settle >= 0.0
+        ):
+            raise ConfigError(
+                f"{source}: settle_time must be a number of seconds >= 0 (the start of the "
+                f"'after settle' metrics), got {settle!r}"
+            )
+        self["settle_time"] = float(settle)
+        for key in ("dt", "control_dt"):
+            if self[key] > self["duration"]:
+                raise ConfigError(
+                    f"{source}: {key} = {self[key]:g} s is longer than duration = "
+                    f"{self['duration']:g} s: not one step would be simulated; lower {key} "
+                    "or raise duration"
+                )
+        if self["duration"] * self["output_rate"] < 1.0:
+            raise ConfigError(
+                f"{source}: output_rate = {self['output_rate']:g} Hz records nothing after "
+                f"t = 0 in duration = {self['duration']:g} s; raise output_rate to at least "
+                f"{1.0 / self['duration']:g} Hz"
+            )
         if self["motor_time_constant"] != 0:
             self["motor_time_constant"] = positive(
                 f"{source}: motor_time_constant", self["motor_time_constant"], error=ConfigError
@@ -131,6 +152,11 @@ class RunConfig(dict):
             raise ConfigError(f"{source}: motor_time_constant needs mode = 'sampled'")
         if not isinstance(self["seed"], int) or isinstance(self["seed"], bool):
             raise ConfigError(f"{source}: seed must be an integer, got {self['seed']!r}")
+        if self["seed"] < 0:
+            raise ConfigError(
+                f"{source}: seed must be >= 0 (numpy's SeedSequence takes no negative "
+                f"seeds), got {self['seed']}"
+            )
         init = self["initial"]
         unknown = sorted(set(init) - {"p_ned", "v_ned", "eta", "omega_frd", "alpha"})
         if unknown:

@@ -183,8 +183,8 @@ def scenario_for(cfg) -> IbvsScenario:
     """The ``IbvsScenario`` of a validated run config; ConfigError names the key.
 
     Raises:
-        ConfigError: an unknown ``[ibvs]`` option, a controller other than ibvs
-            (``geometric``, the default, is read as ibvs), an arm or another vehicle.
+        ConfigError: an unknown ``[ibvs]`` option, a controller other than ibvs, an
+            arm or another vehicle.
     """
     options = dict(cfg["ibvs"])
     unknown = sorted(set(options) - set(IBVS_OPTIONS))
@@ -193,9 +193,10 @@ def scenario_for(cfg) -> IbvsScenario:
     for key in ("delta_v", "p0_ned", "eta0", "tau_max_frd"):
         if key in options:
             options[key] = tuple(float(x) for x in options[key])
-    if cfg["controller"] not in ("geometric", "ibvs"):
-        raise ConfigError(f"controller: {cfg['scenario']} is flown by the IBVS controller "
-                          f"of Ch. 3, not {cfg['controller']!r}")
+    if cfg["controller"] != "ibvs":
+        raise ConfigError(f"controller: {cfg['scenario']} is flown by the image-based "
+                          f"controller of Ch. 3, 'ibvs', not {cfg['controller']!r} (a "
+                          "state-feedback controller); drop --controller or give ibvs")
     if cfg["arm"].lower() != "none" or cfg["vehicle"] != "ibvs":
         raise ConfigError(f"{cfg['scenario']}: the IBVS vehicle of Table 3.2 flies bare; "
                           "use --arm none --vehicle ibvs (the defaults of this scenario)")

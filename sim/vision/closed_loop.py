@@ -77,6 +77,7 @@ from uam_pin.model import GRAVITY
 from uam_pin.rotations import euler_zyx
 
 __all__ = [
+    "recording_size",
     "PitchProfile",
     "IbvsScenario",
     "true_parameters",
@@ -224,6 +225,22 @@ def _polyline_signed_distance(poly: np.ndarray, p: np.ndarray) -> float:
     return best[1]
 
 
+#: What the loop records at ``output_rate_hz``: (name, columns) and the scalars.
+_RECORDED_VECTORS = (("q", 7), ("v", 6), ("p_ned", 3), ("eta", 3), ("features", 3),
+                     ("features_true", 3), ("eta_outer", 3), ("tau_frd", 3),
+                     ("footprint_ned", 12))  # fmt: skip
+_RECORDED_SCALARS = ("est_e_h_hat", "est_v_h_hat", "est_D_h_hat", "est_e_l_hat",
+                     "est_v_l_hat", "est_D_l_hat", "v_h", "v_l", "f_T", "u", "phi_ref",
+                     "theta_ref", "psi_ref", "lateral_error", "height_error", "t")  # fmt: skip
+
+
+def recording_size(sc: IbvsScenario) -> tuple[int, int]:
+    """(samples, bytes) that :func:`simulate_ibvs` preallocates for scenario ``sc``."""
+    n_out = int(round(sc.duration * sc.output_rate_hz)) + 1
+    floats = sum(n for _, n in _RECORDED_VECTORS) + len(_RECORDED_SCALARS)
+    return n_out, 8 * floats * n_out
+
+
 def simulate_ibvs(
     sc: IbvsScenario, seed: int = 0, enforce_rate: bool = True, model_data=None
 ) -> dict:
@@ -302,16 +319,8 @@ def simulate_ibvs(
         if tau_max.shape != (3,) or not np.all(tau_max > 0):
             raise ConfigError(f"ibvs: tau_max_frd must be 3 positive limits [N m], got {tau_max}")
 
-    rec = {
-        k: np.full((n_out, n), np.nan)
-        for k, n in (("q", 7), ("v", 6), ("p_ned", 3), ("eta", 3), ("features", 3),
-                     ("features_true", 3), ("eta_outer", 3), ("tau_frd", 3),
-                     ("footprint_ned", 12))
-    }  # fmt: skip
-    scalars = ("est_e_h_hat", "est_v_h_hat", "est_D_h_hat", "est_e_l_hat", "est_v_l_hat",
-               "est_D_l_hat", "v_h", "v_l", "f_T", "u", "phi_ref", "theta_ref", "psi_ref",
-               "lateral_error", "height_error", "t")  # fmt: skip
-    for k in scalars:
+    rec = {k: np.full((n_out, n), np.nan) for k, n in _RECORDED_VECTORS}
+    for k in _RECORDED_SCALARS:
         rec[k] = np.full(n_out, np.nan)
 
     status, t_lost = RunStatus.COMPLETED, math.nan

@@ -1,0 +1,43 @@
+"""Runs that cannot be what they claim are refused up front, naming the key (issue 15).
+
+Each case goes through ``uam run`` as a user types it and must end with exit 2,
+one ``uam: error:`` line that names the key (and what would fix it), and no run
+folder at all.
+"""
+
+from __future__ import annotations
+
+import pytest
+
+from sim.cli.uam import main
+
+CASES = [
+    # 0 s simulated, "nan x real time" before
+    (["hover", "--dt", "2", "--duration", "1"], ["dt = 2 s is longer than duration = 1 s"]),
+    (["hover", "--duration", "1", "--set", "settle_time=-1"], ["settle_time must be", ">= 0"]),
+    (["hover", "--duration", "1", "--set", "output_rate=0.5"], ["output_rate = 0.5 Hz"]),
+    # an _ArrayMemoryError traceback before; the memory and how to lower the rate now
+    (
+        ["hover", "--duration", "1e9"],
+        ["duration = 1e+09 s", "TiB in memory", "--set output_rate="],
+    ),
+    (["ibvs-line", "--duration", "1e9"], ["duration = 1e+09 s", "lower duration"]),
+    # flew the IBVS law while the CLI line said geometric
+    (["ibvs-line", "--controller", "geometric"], ["'ibvs', not 'geometric'"]),
+    # a numpy ValueError traceback before
+    (["ibvs-line", "--seed", "-1"], ["seed must be >= 0", "got -1"]),
+    # silently ignored before
+    (["hover", "--set", "ibvs.x=3"], ["ibvs: the [ibvs] options (x)", "'hover' has none"]),
+]
+
+
+@pytest.mark.parametrize(("args", "words"), CASES, ids=lambda c: " ".join(c)[:40])
+def test_bad_run_is_refused_before_anything_is_written(tmp_path, capsys, args, words):
+    out = tmp_path / "run"
+    rc = main(["run", *args, "--out", str(out), "--quiet", "--no-plots", "--no-replay"])
+    err = capsys.readouterr().err
+    assert rc == 2, err
+    assert err.startswith("uam: error: ") and err.count("\n") == 1, err
+    for word in words:
+        assert word in err, (word, err)
+    assert not out.exists()
