@@ -338,6 +338,11 @@ class Simulator:
                     xa = self.arm_controller.post_step(t + dt, xa)
             else:
                 q, v = self._plant_step(t, q, v, alloc.u, alloc.tau_frd, tau_arm, a_out)
+            if not math.isfinite(q.sum() + v.sum()):  # the step left the model (e.g. dt far
+                # too long): stop before anything reads the state (frames refuse NaN)
+                status = RunStatus.DIVERGED
+                reason = f"non-finite state after the step at t = {t:.3f} s (dt = {dt:g} s)"
+                break
             if needs_truth and k % ctrl_every == 0:
                 # one control sample old: the truth of the last physics step
                 a = self._accel(t, q, v, alloc.u, alloc.tau_frd, tau_arm)

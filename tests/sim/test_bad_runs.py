@@ -41,3 +41,21 @@ def test_bad_run_is_refused_before_anything_is_written(tmp_path, capsys, args, w
     for word in words:
         assert word in err, (word, err)
     assert not out.exists()
+
+
+def test_a_state_that_turns_non_finite_ends_diverged_with_a_valid_folder(tmp_path):
+    """--dt 0.5: the RK4 step blows up; before, 'q: contains non-finite values' and a
+    config-only folder."""
+    import json
+
+    import numpy as np
+
+    out = tmp_path / "run"
+    rc = main(["run", "hover", "--dt", "0.5", "--out", str(out), "--quiet", "--no-replay"])
+    assert rc == 1
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "diverged"
+    assert "non-finite state" in summary["reason"] and "dt = 0.5 s" in summary["reason"]
+    assert "outputs_pending" not in summary and (out / "plots" / "pose.png").is_file()
+    with np.load(out / "result.npz") as npz:
+        assert np.all(np.isfinite(npz["q"])) and npz["t"][-1] > 0
