@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from uam_pin.arms import ArmSpec
-from uam_pin.errors import MountError, UrdfError
+from uam_pin.errors import MountError, UamWarning, UrdfError
 from uam_pin.paths import example_robot_data_share
 from uam_pin.validate import resolve_mesh
 
@@ -268,6 +268,7 @@ def compose(
         warnings.warn(
             "missing meshes, replaced by primitives in views (dynamics unaffected):\n  "
             + "\n  ".join(missing),
+            UamWarning,
             stacklevel=3,
         )
     text = yourdfpy.URDF(robot=vehicle, build_scene_graph=False, load_meshes=False)

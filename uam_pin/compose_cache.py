@@ -121,6 +121,7 @@ def compose_cached(vehicle_path: Path, arm, mount_xyz=None, mount_rpy=None):
 
 def _from_json(data: dict):
     from uam_pin.compose import ComposedUrdf
+    from uam_pin.errors import UamWarning
 
     composed = ComposedUrdf(
         text=data["text"],
@@ -136,6 +137,7 @@ def _from_json(data: dict):
         warnings.warn(
             "missing meshes, replaced by primitives in views (dynamics unaffected):\n  "
             + "\n  ".join(composed.missing_meshes),
+            UamWarning,
             stacklevel=4,
         )
     return composed

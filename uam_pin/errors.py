@@ -17,12 +17,16 @@ builtin that fits. Which layer raises which:
   is not a run or cannot be read.
 
 Physical failure (divergence, a lost target, an interrupted run) is never an
-error: it is the ``status`` of the run (``sim.core.status.RunStatus``).
+error: it is the ``status`` of the run (``sim.core.status.RunStatus``). What is
+worth knowing but not wrong (a joint read as unlimited, a URDF that changed since
+a run, a completed run that tracked poorly) is a ``UamWarning``; the CLI prints
+each as one ``uam: warning:`` line and a run records its own in summary.json.
 """
 
 from __future__ import annotations
 
 __all__ = [
+    "UamWarning",
     "UamError",
     "UrdfError",
     "UnknownArmError",
@@ -36,6 +40,10 @@ __all__ = [
     "VisionError",
     "RunFolderError",
 ]
+
+
+class UamWarning(UserWarning):
+    """Something a user should know that is not an error (see the module docstring)."""
 
 
 class UamError(Exception):

@@ -20,7 +20,7 @@ import pinocchio as pin
 
 from uam_pin.arms import arm_spec, vehicle_path
 from uam_pin.compose_cache import compose_cached
-from uam_pin.errors import InputError, ThrustToWeightError, UrdfError
+from uam_pin.errors import InputError, ThrustToWeightError, UamWarning, UrdfError
 from uam_pin.frames import (
     T_FLIP,
     _as_vector,
@@ -110,7 +110,7 @@ class UAM:
                 f"{self.arm_file or 'arm URDF'}: joint{'s' if len(guessed) > 1 else ''} "
                 f"{', '.join(guessed)} without usable bounds: flown as unlimited; give "
                 "<limit lower=... upper=...> to bound them",
-                UserWarning,
+                UamWarning,
                 stacklevel=4,
             )
 

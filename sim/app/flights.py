@@ -77,6 +77,7 @@ class StateFeedbackFlight:
     def __init__(self, cfg: RunConfig):
         self.cfg = cfg
         self.setup = build(cfg)  # all validation happens here, before any output
+        self.uam = self.setup.uam
         n_samples, need = self.setup.simulator.recording_size(cfg["duration"])
         check_recording_memory(
             cfg["duration"], cfg["output_rate"], n_samples, need, rate_option="output_rate"

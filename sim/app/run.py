@@ -18,6 +18,10 @@ signal it was (``uam`` exits with 128 + signum).
 
 from __future__ import annotations
 
+import hashlib
+import json
+import os
+import warnings
 from dataclasses import dataclass
 from datetime import UTC, datetime
 from pathlib import Path
@@ -27,6 +31,7 @@ from sim.app.signals import stop_on_signals
 from sim.core.status import RunStatus
 from sim.io.run_folder import (
     SCHEMA_VERSION,
+    file_hashes,
     manifest,
     prepare_out_dir,
     write_atomic,
@@ -36,6 +41,8 @@ from sim.io.run_folder import (
 from sim.scenarios.config import RunConfig, load_config_file
 from sim.scenarios.registry import scenario_config
 from sim.viz.replay import write_replay_html
+from uam_pin.arms import KNOWN_ARMS, KNOWN_VEHICLES
+from uam_pin.errors import ConfigError, UamWarning
 
 __all__ = ["RunOutcome", "default_out_dir", "resolve_config", "execute"]
 
@@ -59,26 +66,68 @@ class RunOutcome:
 def resolve_config(
     scenario: str | None, overrides: dict, config_file: str | None, sets: dict | None = None
 ) -> RunConfig:
-    """Scenario defaults, then a config file, then command-line overrides, then ``--set``."""
+    """Scenario defaults, then a config file, then command-line overrides, then ``--set``.
+
+    A config file that names a scenario is that scenario: giving another one too is
+    refused (its keys would fly one scenario under the other's name). A file without
+    ``scenario`` fills in the given scenario's defaults. Arm and vehicle URDF paths
+    are stored absolute: a path in the file is read relative to the file's folder
+    (else the working directory), one on the command line relative to the working
+    directory, so that the config.toml of the run reruns from anywhere. The file's
+    path is kept as ``cfg.origin`` (``execute`` compares its run's URDF hashes).
+
+    Raises:
+        ConfigError: the scenario mix, or any invalid key (``RunConfig.from_dict``).
+    """
     data: dict = {}
+    origin = None
     if config_file is not None:
-        data = load_config_file(config_file)
+        origin = Path(config_file)
+        data = _absolute_paths(load_config_file(config_file), origin.parent)
         source = str(config_file)
-        if scenario is not None and data.get("scenario") not in (None, scenario):
-            data = {
-                **scenario_config(scenario),
-                **{k: v for k, v in data.items() if k != "scenario"},
-            }
+        named = data.get("scenario")
+        if scenario is not None and named is None:
+            data = {**scenario_config(scenario), **data}
+        elif scenario is not None and named != scenario:
+            raise ConfigError(
+                f"{config_file} is a {named!r} config, and the command names scenario "
+                f"{scenario!r}: rerun the file with `uam run --config {config_file}`, or fly "
+                f"{scenario} with `uam run {scenario}` (--set changes single keys)"
+            )
     else:
         source = "config"
         data = scenario_config(scenario or "hover")
-    data.update({k: v for k, v in overrides.items() if v is not None})
-    for key, value in (sets or {}).items():
+    data.update(_absolute_paths({k: v for k, v in overrides.items() if v is not None}))
+    for key, value in _absolute_paths(sets or {}).items():
         if isinstance(value, dict) and isinstance(data.get(key), dict):
             data[key] = {**data[key], **value}
         else:
             data[key] = value
-    return RunConfig.from_dict(data, source)
+    cfg = RunConfig.from_dict(data, source)
+    cfg.origin = origin
+    return cfg
+
+
+def _absolute_paths(data: dict, base: Path | None = None) -> dict:
+    """``data`` with its ``arm`` and ``vehicle`` URDF paths made absolute (names kept).
+
+    A relative path is looked up in ``base`` first (the config file's folder), then in
+    the working directory; one found in neither is left as it is, for ``UAM.load`` to
+    report.
+    """
+    out = dict(data)
+    names = {"arm": {*KNOWN_ARMS, "none"}, "vehicle": set(KNOWN_VEHICLES)}
+    for key, known in names.items():
+        value = out.get(key)
+        if not isinstance(value, str) or value.lower() in known:
+            continue
+        path = Path(value).expanduser()
+        candidates = [path] if path.is_absolute() else [*([base / path] if base else []), path]
+        for candidate in candidates:
+            if candidate.is_file():
+                out[key] = os.path.abspath(candidate)
+                break
+    return out
 
 
 def default_out_dir(cfg: RunConfig) -> Path:
@@ -110,6 +159,9 @@ def execute(
         UamError subclasses for bad inputs, before any output.
     """
     flight_plan = flight_for(cfg)
+    notes = _source_changes(getattr(cfg, "origin", None), flight_plan.uam)
+    for note in notes:
+        warnings.warn(note, UamWarning, stacklevel=2)
     with stop_on_signals() as stop:
         out_dir = prepare_out_dir(out_dir or default_out_dir(cfg))
         config_toml = cfg.to_toml()
@@ -117,6 +169,7 @@ def execute(
         flight = flight_plan.fly(progress=progress, live=live)
         write_npz(out_dir / "result.npz", flight.arrays)
         summary = _summary(cfg, config_toml, flight)
+        summary["warnings"] = notes
         pending = [name for name, asked in (("plots", plots), ("replay", replay)) if asked]
         if len(flight.arrays["t"]) < 2:
             pending = []  # nothing to draw
@@ -148,12 +201,57 @@ def _summary(cfg: RunConfig, config_toml: str, flight: Flight) -> dict:
         },
         "scenario": cfg["scenario"],
         "controller": cfg["controller"],
-        "manifest": manifest(config_toml, uam.urdf, cfg["seed"]),
+        "manifest": manifest(config_toml, uam.urdf, cfg["seed"], _sources(uam)),
         "created_utc": datetime.now(UTC).isoformat(timespec="seconds"),
         "extras": {},
     }
     summary.update(flight.summary)
     return summary
+
+
+def _sources(uam) -> dict:
+    """The files a UAM was composed from, by role (``sim.io.run_folder.file_hashes``)."""
+    return {
+        "vehicle URDF": uam.vehicle_file,
+        "rotor sidecar": uam.vehicle_file.with_suffix(".toml"),
+        "arm URDF": uam.arm_file,
+    }
+
+
+def _source_changes(origin: Path | None, uam) -> list[str]:
+    """What changed since the run whose config.toml is ``origin``: one line per source
+    file whose SHA-256 differs from the one its summary.json recorded (or the composed
+    URDF's, for a run older than the per-file hashes). Empty for a config that is not
+    in a run folder."""
+    if origin is None or not (origin.parent / "summary.json").is_file():
+        return []
+    try:
+        recorded = json.loads((origin.parent / "summary.json").read_text())["manifest"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return []
+    notes = []
+    before = recorded.get("source_files")
+    if isinstance(before, dict) and before:
+        now = file_hashes(_sources(uam))
+        for role, old in before.items():
+            new = now.get(role)
+            if new is None or not isinstance(old, dict) or old.get("sha256") == new["sha256"]:
+                continue
+            notes.append(
+                f"{origin}: the {role} {new['path']} changed since that run (sha256 "
+                f"{str(old.get('sha256'))[:16]}... then, {str(new['sha256'])[:16]}... now): "
+                "this rerun will not reproduce it"
+            )
+        return notes
+    then, now = recorded.get("urdf_sha256"), hashlib.sha256(uam.urdf.encode()).hexdigest()
+    if then and then != now:
+        notes.append(
+            f"{origin}: the composed URDF of {uam.vehicle_file}"
+            + (f" and {uam.arm_file}" if uam.arm_file else "")
+            + f" changed since that run (sha256 {then[:16]}... then, {now[:16]}... now): "
+            "this rerun will not reproduce it"
+        )
+    return notes
 
 
 def _write_outputs(flight: Flight, out_dir: Path, pending: list[str], summary: dict, stop):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from sim.cli import bench, compare, home, replay, run, sweep
@@ -83,14 +84,28 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``uam``; returns the exit code (errors print one clear line, exit 2)."""
+    """Run ``uam``; returns the exit code (errors print one clear line, exit 2).
+
+    Warnings meant for the user (``UserWarning`` and its subclasses, ``UamWarning``
+    among them) print as ``uam: warning: ...`` lines, not as Python's file:line form.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except UamError as exc:
-        print(f"uam: error: {exc}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings():
+        shown = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, UserWarning):
+                print(f"uam: warning: {message}", file=sys.stderr)
+            else:
+                shown(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        try:
+            return int(args.func(args) or 0)
+        except UamError as exc:
+            print(f"uam: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":

@@ -34,6 +34,7 @@ __all__ = [
     "write_npz",
     "write_summary",
     "manifest",
+    "file_hashes",
     "load_run",
 ]
 
@@ -98,21 +99,51 @@ def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
 
 
 def _git_commit() -> str | None:
+    """The commit of the source tree this package runs from; None for an installed copy.
+
+    Only a checkout whose top level holds ``sim/`` itself counts: a wheel installed in a
+    venv that lives inside some other git repository must not record that one's commit.
+    """
+    tree = Path(__file__).resolve().parents[2]  # sim/io/run_folder.py -> the tree
     try:
         out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
+            ["git", "rev-parse", "--show-toplevel", "HEAD"],
             capture_output=True,
             text=True,
             timeout=5,
-            cwd=Path(__file__).resolve().parent,
+            cwd=tree,
         )
     except (OSError, subprocess.SubprocessError):
         return None
-    return out.stdout.strip() or None if out.returncode == 0 else None
+    lines = out.stdout.split()
+    if out.returncode != 0 or len(lines) != 2 or Path(lines[0]).resolve() != tree:
+        return None
+    return lines[1]
 
 
-def manifest(config_toml: str, urdf_text: str, seed: int) -> dict:
-    """Versions, hashes and the git commit that produced a run."""
+def file_hashes(files: dict[str, str | Path | None]) -> dict[str, dict]:
+    """``{role: {"path", "sha256"}}`` of the source files a run was built from (the
+    vehicle and arm URDFs, the rotor sidecar); roles whose file is None are left out."""
+    out = {}
+    for role, path in files.items():
+        if path is None:
+            continue
+        path = Path(path)
+        try:
+            digest = hashlib.sha256(path.read_bytes()).hexdigest()
+        except OSError:
+            digest = None
+        out[role] = {"path": str(path), "sha256": digest}
+    return out
+
+
+def manifest(config_toml: str, urdf_text: str, seed: int, sources=None) -> dict:
+    """Versions, hashes and the git commit that produced a run.
+
+    Args:
+        sources: optional ``{role: path}`` of the source files (:func:`file_hashes`),
+            recorded as ``source_files`` so that a rerun can say which file changed.
+    """
     versions = {}
     for dist in ("uam-pin", "pin", "numpy", "scipy", "yourdfpy", "meshcat", "matplotlib"):
         try:
@@ -124,6 +155,7 @@ def manifest(config_toml: str, urdf_text: str, seed: int) -> dict:
         "seed": seed,
         "config_sha256": hashlib.sha256(config_toml.encode()).hexdigest(),
         "urdf_sha256": hashlib.sha256(urdf_text.encode()).hexdigest(),
+        "source_files": file_hashes(sources or {}),
         "git_commit": _git_commit(),
     }
 
