@@ -13,7 +13,11 @@ SIGINT and SIGTERM turned into a stop request (``sim.app.signals``), it writes
 
 So a folder with a summary.json is always a valid run, and an interrupted one says
 so (``status = interrupted``); :attr:`RunOutcome.signum` tells the caller which
-signal it was (``uam`` exits with 128 + signum).
+signal it was (``uam`` exits with 128 + signum). An old run in the target folder is
+replaced whole: the new one is written into a hidden sibling and swapped in at the
+end (``sim.io.run_folder.open_run_slot``), so no stale plot or replay survives and
+a failure leaves the old run; a folder that holds anything else is refused unless
+``force``.
 """
 
 from __future__ import annotations
@@ -33,7 +37,7 @@ from sim.io.run_folder import (
     SCHEMA_VERSION,
     file_hashes,
     manifest,
-    prepare_out_dir,
+    open_run_slot,
     write_atomic,
     write_npz,
     write_summary,
@@ -144,6 +148,7 @@ def execute(
     replay: bool = True,
     progress: bool = True,
     live=None,
+    force: bool = False,
 ) -> RunOutcome:
     """Validate, fly and write the run folder (module docstring); never a half-written file.
 
@@ -154,6 +159,8 @@ def execute(
         progress: a progress bar on stderr.
         live: optional factory ``live(setup) -> callable(t, q, extras)`` for a live
             view of a state-feedback run (``sim.viz.live.LiveView``).
+        force: write into an existing folder that is not a run folder. An old run is
+            always replaced whole (``sim.io.run_folder.open_run_slot``).
 
     Raises:
         UamError subclasses for bad inputs, before any output.
@@ -163,26 +170,38 @@ def execute(
     for note in notes:
         warnings.warn(note, UamWarning, stacklevel=2)
     with stop_on_signals() as stop:
-        out_dir = prepare_out_dir(out_dir or default_out_dir(cfg))
-        config_toml = cfg.to_toml()
-        write_atomic(out_dir / "config.toml", config_toml)
-        flight = flight_plan.fly(progress=progress, live=live)
-        write_npz(out_dir / "result.npz", flight.arrays)
-        summary = _summary(cfg, config_toml, flight)
-        summary["warnings"] = notes
-        pending = [name for name, asked in (("plots", plots), ("replay", replay)) if asked]
-        if len(flight.arrays["t"]) < 2:
-            pending = []  # nothing to draw
-        if pending:
-            write_summary(out_dir / "summary.json", {**summary, "outputs_pending": pending})
-        left = _write_outputs(flight, out_dir, pending, summary, stop)
-        if left:
-            summary["outputs_pending"] = left
-        write_summary(out_dir / "summary.json", summary)
+        slot = open_run_slot(out_dir or default_out_dir(cfg), force=force)
+        try:
+            flight = _write_run(cfg, slot.work, flight_plan, notes, plots, replay, progress,
+                                live, stop)  # fmt: skip
+        except BaseException:
+            slot.abandon()  # an old run in that folder stays as it was
+            raise
+        out_dir = slot.commit()
         signum = stop.signum
     return RunOutcome(
         out_dir, flight.status, flight.reason, flight.metrics, flight.wall_time_s, signum
     )
+
+
+def _write_run(cfg, out_dir, flight_plan, notes, plots, replay, progress, live, stop) -> Flight:
+    """Fly and write the run folder ``out_dir`` in the order of the module docstring."""
+    config_toml = cfg.to_toml()
+    write_atomic(out_dir / "config.toml", config_toml)
+    flight = flight_plan.fly(progress=progress, live=live)
+    write_npz(out_dir / "result.npz", flight.arrays)
+    summary = _summary(cfg, config_toml, flight)
+    summary["warnings"] = notes
+    pending = [name for name, asked in (("plots", plots), ("replay", replay)) if asked]
+    if len(flight.arrays["t"]) < 2:
+        pending = []  # nothing to draw
+    if pending:
+        write_summary(out_dir / "summary.json", {**summary, "outputs_pending": pending})
+    left = _write_outputs(flight, out_dir, pending, summary, stop)
+    if left:
+        summary["outputs_pending"] = left
+    write_summary(out_dir / "summary.json", summary)
+    return flight
 
 
 def _summary(cfg: RunConfig, config_toml: str, flight: Flight) -> dict:

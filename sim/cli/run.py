@@ -65,6 +65,12 @@ def _register_run(sub) -> None:
     p.add_argument("--disturbance", help="none, ch4, ch5, eq4.29, eq4.30, eq4.29+4.30")
     p.add_argument("--seed", type=int, help="random seed (default: 0)")
     p.add_argument("--out", help="run folder (default: runs/<scenario>-<controller>-<arm>-<time>)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an --out folder that exists and is not a run folder (an old run "
+        "folder is always replaced whole, without this)",
+    )
     p.add_argument("--config", help="TOML config file (e.g. a run's config.toml)")
     p.add_argument("--no-plots", action="store_true", help="skip plots/")
     p.add_argument("--no-replay", action="store_true", help="skip replay.html")
@@ -169,6 +175,7 @@ def _cmd_run(args) -> int:
         replay=not args.no_replay,
         progress=not args.quiet,
         live=live,
+        force=args.force,
     )
     print(_summary_line(cfg, outcome))
     if outcome.signum:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import subprocess
 import tomllib
 from collections.abc import Callable
@@ -30,6 +31,10 @@ from uam_pin.errors import ConfigError, RunFolderError
 __all__ = [
     "SCHEMA_VERSION",
     "prepare_out_dir",
+    "RUN_FILES",
+    "is_run_folder",
+    "RunSlot",
+    "open_run_slot",
     "write_atomic",
     "write_npz",
     "write_summary",
@@ -58,6 +63,74 @@ def prepare_out_dir(out: Path) -> Path:
     except OSError as exc:
         raise ConfigError(f"--out: cannot write to {out} ({exc.strerror or exc})") from exc
     return out
+
+
+#: The files whose presence makes a folder a run folder (a finished, interrupted or
+#: half-written one).
+RUN_FILES = ("summary.json", "config.toml", "result.npz")
+
+
+def is_run_folder(path: str | Path) -> bool:
+    """True if ``path`` is a folder that holds any of :data:`RUN_FILES`."""
+    path = Path(path)
+    return path.is_dir() and any((path / name).is_file() for name in RUN_FILES)
+
+
+class RunSlot:
+    """Where a run writes (``work``) and the folder it ends up in (``final``).
+
+    A new or empty folder is written in place. An old run is not overwritten file by
+    file (its plots and replay.html would stay beside the new results): the new run
+    is written into a hidden sibling, which :meth:`commit` swaps in for the old one;
+    :meth:`abandon` removes it and leaves the old run as it was.
+    """
+
+    def __init__(self, final: Path, work: Path):
+        self.final, self.work = final, work
+
+    @property
+    def replaces(self) -> bool:
+        """True when an old run is being replaced."""
+        return self.work != self.final
+
+    def commit(self) -> Path:
+        """Put the finished folder in place (the old run is deleted); returns it."""
+        if self.replaces:
+            old = self.final.with_name(f".{self.final.name}.old-{os.getpid()}")
+            os.replace(self.final, old)
+            os.replace(self.work, self.final)
+            shutil.rmtree(old, ignore_errors=True)
+            self.work = self.final
+        return self.final
+
+    def abandon(self) -> None:
+        """Remove a half-written replacement (the old run stays)."""
+        if self.replaces:
+            shutil.rmtree(self.work, ignore_errors=True)
+
+
+def open_run_slot(out: str | Path, *, force: bool = False) -> RunSlot:
+    """The :class:`RunSlot` of run folder ``out``, checked before any simulation.
+
+    Raises:
+        ConfigError: ``out`` is a file, or a folder with other files than a run's and
+            no ``force``, or it cannot be written.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out: {out} is a file, not a folder")
+    if is_run_folder(out):
+        work = out.with_name(f".{out.name}.new-{os.getpid()}")
+        shutil.rmtree(work, ignore_errors=True)
+        return RunSlot(out, prepare_out_dir(work))
+    if out.is_dir() and any(out.iterdir()) and not force:
+        names = sorted(p.name for p in out.iterdir())
+        shown = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
+        raise ConfigError(
+            f"--out: {out} exists and is not a run folder (it holds {shown}); choose a new "
+            "folder, or --force to write the run into it anyway"
+        )
+    return RunSlot(out, prepare_out_dir(out))
 
 
 def write_atomic(path: str | Path, data: bytes | str | Callable[[BinaryIO], None]) -> Path:

@@ -529,7 +529,8 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
         else:
             tmp = tempfile.TemporaryDirectory(prefix="uam-case-")
             out = Path(tmp.name)
-        outcome = execute(cfg, out, plots=False, replay=False, progress=False)
+        # force: the case folder is the sweep's own (a retried error case holds case.json)
+        outcome = execute(cfg, out, plots=False, replay=False, progress=False, force=True)
         record.update(
             status=outcome.status, reason=outcome.reason, metrics=_clean_metrics(outcome.metrics)
         )

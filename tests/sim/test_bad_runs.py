@@ -59,3 +59,30 @@ def test_a_state_that_turns_non_finite_ends_diverged_with_a_valid_folder(tmp_pat
     assert "outputs_pending" not in summary and (out / "plots" / "pose.png").is_file()
     with np.load(out / "result.npz") as npz:
         assert np.all(np.isfinite(npz["q"])) and npz["t"][-1] > 0
+
+
+def test_out_on_a_folder_that_is_not_a_run_is_refused_unless_force(tmp_path, capsys):
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    args = ["run", "hover", "--duration", "0.3", "--out", str(mine), "--quiet", "--no-replay"]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert "is not a run folder (it holds notes.txt)" in err and "--force" in err
+    assert sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+    assert main([*args, "--force"]) == 0
+    assert (mine / "notes.txt").read_text() == "keep me" and (mine / "summary.json").is_file()
+
+
+def test_an_old_run_is_replaced_whole_without_stale_plots_or_replay(tmp_path):
+    import json
+
+    out = tmp_path / "run"
+    assert main(["run", "hover", "--duration", "0.3", "--out", str(out), "--quiet"]) == 0
+    assert (out / "replay.html").is_file() and (out / "plots").is_dir()
+    args = ["run", "hover", "--duration", "0.4", "--out", str(out), "--quiet", "--no-plots",
+            "--no-replay"]  # fmt: skip
+    assert main(args) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["config.toml", "result.npz", "summary.json"]
+    assert json.loads((out / "summary.json").read_text())["metrics"]["simulated_time_s"] > 0.35
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]  # no hidden leftovers
