@@ -14,7 +14,8 @@ builtin that fits. Which layer raises which:
   (the nominal plant, the replay); ``IKError`` (``sim.kinematics.ik``) for an
   unreachable target; ``VisionError`` (``sim.vision``) for a bad camera, target
   or feature input; ``RunFolderError`` (``sim.io.run_folder``) for a folder that
-  is not a run or cannot be read.
+  is not a run or cannot be read; ``OutputError`` (``write_atomic``) for an output
+  file that cannot be written.
 
 Physical failure (divergence, a lost target, an interrupted run) is never an
 error: it is the ``status`` of the run (``sim.core.status.RunStatus``). What is
@@ -39,6 +40,7 @@ __all__ = [
     "IKError",
     "VisionError",
     "RunFolderError",
+    "OutputError",
 ]
 
 
@@ -95,3 +97,7 @@ class VisionError(InputError):
 
 class RunFolderError(UamError, ValueError):
     """A folder is not a uam run folder, or cannot be written."""
+
+
+class OutputError(UamError, OSError):
+    """An output file cannot be written (names the file and why, e.g. ``--html``, ``--save``)."""

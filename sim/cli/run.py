@@ -209,6 +209,14 @@ def _cmd_show(args) -> int:
         f"  duration    {config.get('duration')} s, dt {config.get('dt')} s, "
         f"{config.get('mode')}, seed {config.get('seed')}"
     )
+    pending = summary.get("outputs_pending") or []
+    if pending:
+        print(
+            f"  missing     {', '.join(pending)}: not written (the run was stopped while "
+            f"writing them); `uam replay {args.dir} --html ...` writes a replay"
+        )
+    for note in summary.get("warnings") or []:
+        print(f"  warning     {note}")
     for key, value in sorted(summary.get("metrics", {}).items()):
         print(f"  {key:<36s} {value}")
     print(f"  samples     {arrays['t'].shape[0]}")

@@ -18,6 +18,7 @@ import os
 import shutil
 import subprocess
 import tomllib
+import zipfile
 from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
@@ -26,7 +27,7 @@ from typing import BinaryIO
 import numpy as np
 
 from uam_pin import UAM
-from uam_pin.errors import ConfigError, RunFolderError
+from uam_pin.errors import ConfigError, OutputError, RunFolderError
 
 __all__ = [
     "SCHEMA_VERSION",
@@ -146,8 +147,13 @@ def write_atomic(path: str | Path, data: bytes | str | Callable[[BinaryIO], None
 
     Returns:
         ``path``. A failure leaves the previous file, if any, and no temporary file.
+
+    Raises:
+        OutputError: ``path`` is a folder, or cannot be written (names it and why).
     """
     path = Path(path)
+    if path.is_dir():
+        raise OutputError(f"{path}: is a folder, not a file; give the path of a file")
     tmp = path.with_name(f".{path.name}.tmp")
     try:
         with open(tmp, "wb") as fh:
@@ -158,10 +164,20 @@ def write_atomic(path: str | Path, data: bytes | str | Callable[[BinaryIO], None
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
+    except OSError as exc:
+        _unlink_quietly(tmp)
+        raise OutputError(f"{path}: cannot write it ({exc.strerror or exc})") from exc
     except BaseException:
-        tmp.unlink(missing_ok=True)
+        _unlink_quietly(tmp)
         raise
     return path
+
+
+def _unlink_quietly(path: Path) -> None:
+    try:
+        path.unlink(missing_ok=True)
+    except OSError:
+        pass
 
 
 def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> Path:
@@ -252,6 +268,22 @@ def _jsonable(value):
     return value
 
 
+def _load_arrays(path: Path) -> dict[str, np.ndarray]:
+    with np.load(path) as npz:
+        return {k: npz[k] for k in npz.files}
+
+
+def _read(path: Path, reader, kind: str):
+    """``reader(path)``; a truncated or corrupt file is a RunFolderError naming it."""
+    try:
+        return reader(path)
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, UnicodeDecodeError) as exc:
+        raise RunFolderError(
+            f"{path}: cannot be read as {kind} ({type(exc).__name__}: {exc}); the file is "
+            "truncated or corrupt"
+        ) from exc
+
+
 def load_run(path: str | Path, *, with_uam: bool = True):
     """Read a run folder: (uam or None, arrays, summary, config).
 
@@ -267,11 +299,11 @@ def load_run(path: str | Path, *, with_uam: bool = True):
             f"{path}: not a uam run folder (missing {', '.join(missing)}); "
             "give the folder a `uam run` wrote"
         )
-    summary = json.loads((path / "summary.json").read_text())
-    with open(path / "config.toml", "rb") as fh:
-        config = tomllib.load(fh)
-    with np.load(path / "result.npz") as npz:
-        arrays = {k: npz[k] for k in npz.files}
+    summary = _read(path / "summary.json", lambda p: json.loads(p.read_text()), "JSON")
+    if not isinstance(summary, dict):
+        raise RunFolderError(f"{path / 'summary.json'}: not a run summary (a JSON object)")
+    config = _read(path / "config.toml", lambda p: tomllib.loads(p.read_text()), "TOML")
+    arrays = _read(path / "result.npz", _load_arrays, "a NumPy .npz archive")
     uam = None
     if with_uam:
         arm = config.get("arm", "thesis")
