@@ -2,6 +2,6 @@
 
 import sys
 
-from sim.cli.uam import main
+from sim.cli import main
 
 sys.exit(main())

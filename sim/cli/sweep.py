@@ -3,11 +3,20 @@
 from __future__ import annotations
 
 import json
+import signal
 import sys
 from pathlib import Path
 
-from sim.studies.status import CaseStatus
-from sim.studies.sweep import SweepResult, SweepSpec, expand_cases, load_spec, run_sweep
+from sim.studies.status import ERROR_STATUSES, CaseStatus
+from sim.studies.sweep import (
+    SCHEDULER_TIMEOUT_S,
+    SweepResult,
+    SweepSpec,
+    connect_scheduler,
+    iter_cases,
+    load_spec,
+    run_sweep,
+)
 from uam_pin.errors import SweepSpecError
 
 __all__ = ["register"]
@@ -34,7 +43,15 @@ def register(sub) -> None:
     p.add_argument(
         "--scheduler",
         metavar="ADDRESS",
-        help="Dask scheduler address (e.g. tcp://10.0.0.1:8786); default: local pool",
+        help="Dask scheduler address (e.g. tcp://10.0.0.1:8786; one clear error if none "
+        "answers within --scheduler-timeout); default: local pool",
+    )
+    p.add_argument(
+        "--scheduler-timeout",
+        type=float,
+        default=SCHEDULER_TIMEOUT_S,
+        metavar="SECONDS",
+        help="how long to wait for --scheduler to answer (default: %(default)g s)",
     )
     p.add_argument(
         "--duration", type=float, help="override the runs' duration [s] (default: the spec's)"
@@ -60,33 +77,49 @@ def _cmd_sweep(args) -> int:
     overrides = {"duration": args.duration} if args.duration is not None else None
     spec = load_spec(args.spec, overrides)
     if args.dry_run:
-        cases = expand_cases(spec)
-        for case in cases:
+        n = 0
+        for case in iter_cases(spec):  # printed as they are made (up to MAX_CASES)
             print(
                 f"{case.index:5d} {case.case_id}  seed {case.seed}  "
-                f"{json.dumps(case.params, default=str)}"
+                f"{json.dumps(case.params, default=str)}",
+                flush=n < 100,
             )
-        print(f"{len(cases)} cases")
+            n += 1
+        print(f"{n} cases")
         return 0
     out = Path(args.out) if args.out else Path("runs") / f"sweep-{spec.name}"
-    try:
-        result = _run_cli_sweep(spec, out, args)
-    except KeyboardInterrupt:
+    result = _run_cli_sweep(spec, out, args)
+    if result.signum:
+        recorded = sum(1 for r in result.records if r["status"] != "interrupted")
         print(
-            f"interrupted: the finished cases are recorded in {out}/cases; run the same "
-            "command again to resume",
+            f"{signal.Signals(result.signum).name}: the sweep stopped; {recorded} case(s) are "
+            f"recorded in {out}/cases (the interrupted ones are not): run the same command "
+            "again to resume",
             file=sys.stderr,
         )
-        return 130
+        return 128 + result.signum
     return _print_summary(result)
 
 
 def _run_cli_sweep(spec: SweepSpec, out: Path, args) -> SweepResult:
+    scheduler = args.scheduler
+    if scheduler is not None:
+        if not args.scheduler_timeout > 0:
+            raise SweepSpecError(f"--scheduler-timeout: expected > 0, got {args.scheduler_timeout}")
+        scheduler = connect_scheduler(scheduler, args.scheduler_timeout)
+    try:
+        return _sweep(spec, out, args, scheduler)
+    finally:
+        if scheduler is not None:
+            scheduler.close()
+
+
+def _sweep(spec: SweepSpec, out: Path, args, scheduler) -> SweepResult:
     return run_sweep(
         spec,
         out,
         workers=args.workers,
-        scheduler=args.scheduler,
+        scheduler=scheduler,
         progress=not args.quiet,
         retry_failed=args.retry_failed,
         keep_runs=not args.no_run_folders,
@@ -100,6 +133,14 @@ def _print_summary(result: SweepResult) -> int:
         f"{result.wall_time_s:.1f} s ({result.throughput_cases_per_min:.0f} cases/min); "
         f"{n_ok} succeeded -> {result.report}"
     )
+    if result.records and all(r["status"] in ERROR_STATUSES for r in result.records):
+        first = result.records[0]
+        print(
+            f"every case failed ({len(result.records)} error/failed/lost); the first, "
+            f"{first['case_id']}: {first['reason']}",
+            file=sys.stderr,
+        )
+        return 1
     lost = [r for r in result.records if r["status"] == CaseStatus.LOST]
     if lost:
         print(

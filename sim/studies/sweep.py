@@ -67,14 +67,18 @@ import json
 import math
 import multiprocessing as mp
 import os
+import re
+import signal
 import socket
 import sys
 import tempfile
+import threading
 import time
 import tomllib
 import traceback
 import zlib
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -82,6 +86,7 @@ import numpy as np
 
 from controllers import CONTROLLERS
 from sim.app.run import execute
+from sim.app.signals import stop_on_signals
 from sim.core.status import RunStatus
 from sim.io.run_folder import prepare_out_dir, write_atomic
 from sim.scenarios.config import DEFAULTS, RunConfig
@@ -97,8 +102,11 @@ __all__ = [
     "load_spec",
     "parse_spec",
     "expand_cases",
+    "iter_cases",
     "run_case",
     "run_sweep",
+    "connect_scheduler",
+    "MAX_CASES",
 ]
 
 #: Metrics that depend on the wall clock (excluded from reproducibility checks).
@@ -179,6 +187,8 @@ class SweepResult:
     table: Path | None = None
     report: Path | None = None
     plots: list[Path] = field(default_factory=list)
+    #: the signal that stopped the sweep (0: none); its report is then not written.
+    signum: int = 0
 
     @property
     def throughput_cases_per_min(self) -> float:
@@ -195,6 +205,11 @@ class SweepResult:
 
 
 # ----------------------------------------------------------------------------- spec
+
+
+#: The most cases a spec may expand to.
+MAX_CASES = 1_000_000
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 
 
 def load_spec(path: str | Path, base_overrides: dict | None = None) -> SweepSpec:
@@ -265,6 +280,11 @@ def parse_spec(data: dict, source: str = "spec") -> SweepSpec:
     name = sweep.get("name", Path(source).stem)
     if not isinstance(name, str):
         raise err(f"sweep.name: expected a string, got {name!r}")
+    if not _NAME.fullmatch(name) or ".." in name:
+        raise err(
+            f"sweep.name: {name!r} names the folder runs/sweep-<name>: use letters, digits, "
+            "'.', '_' and '-' only (no '/', no '..')"
+        )
 
     base = _check_base(_table(data, "base", err), "base", err)
     grid = _check_grid(_table(data, "grid", err), "grid", err)
@@ -296,6 +316,23 @@ def parse_spec(data: dict, source: str = "spec") -> SweepSpec:
     both = set(grid) & set(rand)
     if both:
         raise err(f"{sorted(both)}: an axis is either in [grid] or in [random], not both")
+    for cname in controllers:  # the base of each controller is a valid run config
+        pc = per_controller.get(cname, {"base": {}})
+        data = _deep_merge(_deep_merge(scenario_config(scenario), base), pc["base"])
+        try:
+            RunConfig.from_dict({**data, "controller": cname}, f"[base] of {cname}")
+        except UamError as exc:
+            raise err(str(exc)) from exc
+    n_cases = sum(
+        math.prod(len(v) for v in {**grid, **per_controller.get(c, {}).get("grid", {})}.values())
+        * samples
+        for c in controllers
+    )
+    if n_cases > MAX_CASES:
+        raise err(
+            f"{n_cases} cases ({len(controllers)} controller(s), {samples} sample(s) per grid "
+            f"point) is more than {MAX_CASES}; lower sweep.samples or the grid"
+        )
     return SweepSpec(
         name,
         scenario,
@@ -460,8 +497,12 @@ def _case_id(controller: str, config_data: dict) -> str:
 
 def expand_cases(spec: SweepSpec) -> list[Case]:
     """Every case of ``spec``, in a deterministic order (see the module docstring)."""
+    return list(iter_cases(spec))
 
-    cases: list[Case] = []
+
+def iter_cases(spec: SweepSpec) -> Iterator[Case]:
+    """The cases of :func:`expand_cases`, one at a time (``--dry-run`` prints as it goes)."""
+    index = 0
     for controller in spec.controllers:
         pc = spec.per_controller.get(controller, {"base": {}, "grid": {}, "random": {}})
         grid = {**spec.grid, **pc["grid"]}
@@ -484,18 +525,16 @@ def expand_cases(spec: SweepSpec) -> list[Case]:
                 for key, value in params.items():
                     _apply(config_data, key, value)
                 config_data["seed"] = seed
-                cases.append(
-                    Case(
-                        len(cases),
-                        _case_id(controller, config_data),
-                        controller,
-                        sample,
-                        seed,
-                        params,
-                        config_data,
-                    )
+                yield Case(
+                    index,
+                    _case_id(controller, config_data),
+                    controller,
+                    sample,
+                    seed,
+                    params,
+                    config_data,
                 )
-    return cases
+                index += 1
 
 
 # ----------------------------------------------------------------------------- one case
@@ -594,7 +633,7 @@ def _save_record(out_dir: Path, record: dict) -> None:
 
 
 def _local_executor(workers: int):
-
+    """(pool, queue of worker pids): forkserver workers that end with the driver."""
     method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
     ctx = mp.get_context(method)
     if method == "forkserver":
@@ -602,7 +641,45 @@ def _local_executor(workers: int):
         ctx.set_forkserver_preload(
             ["sim.studies.sweep", "sim.app.run", "sim.scenarios.build", "controllers"]
         )
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    pids = ctx.SimpleQueue()
+    pool = ProcessPoolExecutor(
+        max_workers=workers,
+        mp_context=ctx,
+        initializer=_worker_start,
+        initargs=(pids, os.getpid()),
+    )
+    return pool, pids
+
+
+def _worker_start(pids, driver_pid: int) -> None:
+    """Initializer of a local worker: report its pid, end with the driver.
+
+    An idle worker ignores SIGINT (a terminal's Ctrl-C reaches the whole process
+    group; the driver decides what stops), while a running case handles it as any
+    run does (``sim.app.signals``: the case ends ``interrupted``). A thread watches
+    the driver and sends this worker SIGTERM once the driver is gone (killed by
+    SIGKILL, say), so no worker outlives it.
+    """
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    pids.put(os.getpid())
+    threading.Thread(target=_watch_driver, args=(driver_pid,), daemon=True).start()
+
+
+def _watch_driver(driver_pid: int, period_s: float = 1.0, grace_s: float = 5.0) -> None:
+    """Once the driver is gone: SIGTERM to this worker (a running case ends
+    ``interrupted``, an idle worker ends), then, if it is still there after ``grace_s``
+    (a worker that finished its case waits on a queue nobody writes to), exit."""
+    while True:
+        time.sleep(period_s)
+        try:
+            os.kill(driver_pid, 0)
+        except ProcessLookupError:
+            break
+        except PermissionError:
+            pass  # alive, another user's (a reused pid would be too: harmless)
+    os.kill(os.getpid(), signal.SIGTERM)
+    time.sleep(grace_s)
+    os._exit(128 + signal.SIGTERM)
 
 
 def run_sweep(
@@ -634,7 +711,17 @@ def run_sweep(
         A :class:`SweepResult` with one record per case, in expansion order.
     """
 
-    out_dir = prepare_out_dir(Path(out_dir))
+    client = connect_scheduler(scheduler) if isinstance(scheduler, str) else scheduler
+    try:
+        return _run_sweep(spec, Path(out_dir), workers, client, progress, retry_failed,
+                          keep_runs, report)  # fmt: skip
+    finally:
+        if isinstance(scheduler, str):
+            client.close()
+
+
+def _run_sweep(spec, out_dir, workers, client, progress, retry_failed, keep_runs, report):
+    out_dir = prepare_out_dir(out_dir)
     cases = expand_cases(spec)
     (out_dir / "cases").mkdir(exist_ok=True)
     _write_spec_copy(spec, out_dir, len(cases))
@@ -642,6 +729,8 @@ def run_sweep(
     todo: list[Case] = []
     for case in cases:
         rec = _load_record(_record_path(out_dir, case), case)
+        if rec is not None and rec["status"] == RunStatus.INTERRUPTED:
+            rec = None  # recorded by an older version: it did not run to its end
         if rec is not None and not (retry_failed and rec["status"] in ERROR_STATUSES):
             records[case.index] = rec
         else:
@@ -673,24 +762,30 @@ def run_sweep(
         failures = sum(1 for r in records.values() if not r["success"])
         bar.set_postfix(fail=failures, refresh=False)
 
-    try:
-        if not todo:
-            pass  # everything already recorded
-        elif scheduler is not None:
-            _run_dask(todo, cases_dir, keep_runs, scheduler, done)
-        elif workers == 0:
-            for case in todo:
-                done(run_case(case, cases_dir, keep_runs))
-        else:
-            _run_pool(todo, cases_dir, keep_runs, workers, done)
-    finally:
-        bar.close()
+    with stop_on_signals() as stop:
+        try:
+            if not todo:
+                pass  # everything already recorded
+            elif client is not None:
+                _run_dask(todo, cases_dir, keep_runs, client, done, stop)
+            elif workers == 0:
+                for case in todo:
+                    if stop:
+                        break
+                    rec = run_case(case, cases_dir, keep_runs)
+                    done(rec, persist=rec["status"] != RunStatus.INTERRUPTED)
+            else:
+                _run_pool(todo, cases_dir, keep_runs, workers, done, stop)
+        finally:
+            bar.close()
+        signum = stop.signum
     wall = time.perf_counter() - started
     ordered = [records[c.index] for c in cases if c.index in records]
     result = SweepResult(
         out_dir, ordered, len(todo), skipped, wall, first[0] if first else float("nan")
     )
-    if report:
+    result.signum = signum
+    if report and not signum:
 
         result.table, result.plots, result.report = write_outputs(spec, ordered, out_dir, result)
     return result
@@ -719,52 +814,105 @@ def _lost(case: Case, exc: BaseException) -> dict:
     return record
 
 
-def _run_pool(todo: list[Case], cases_dir: str, keep_runs: bool, workers: int, done) -> None:
-
-    with _local_executor(workers) as pool:
-        futures = {pool.submit(run_case, case, cases_dir, keep_runs): case for case in todo}
-        try:
-            for fut in as_completed(futures):
-                try:
-                    done(fut.result())
-                except Exception as exc:  # noqa: BLE001 - a dead worker: not recorded, rerun
-                    done(_lost(futures[fut], exc), persist=False)
-        except KeyboardInterrupt:
-            for fut in futures:
-                fut.cancel()
-            raise
+#: How long an interrupted sweep waits for its running cases to end [s].
+STOP_GRACE_S = 60.0
+#: How long ``uam sweep --scheduler`` waits for the scheduler to answer [s].
+SCHEDULER_TIMEOUT_S = 10.0
 
 
-def _run_dask(todo: list[Case], cases_dir: str, keep_runs: bool, scheduler, done) -> None:
-    from distributed import Client, as_completed
-
-    own = not isinstance(scheduler, Client)
-    client = Client(scheduler) if own else scheduler
+def _run_pool(todo: list[Case], cases_dir: str, keep_runs: bool, workers: int, done, stop):
+    """The cases on a local pool. On a stop request: queued cases are cancelled, the
+    running ones are asked to stop (SIGINT, which an idle worker ignores) and their
+    records collected, the completed ones recorded."""
+    pool, pids = _local_executor(workers)
+    futures = {pool.submit(run_case, case, cases_dir, keep_runs): case for case in todo}
+    pending = set(futures)
     try:
-        futures = {}
-        for case in todo:
-            fut = client.submit(
-                run_case,
-                case,
-                cases_dir,
-                keep_runs,
-                pure=False,
-                key=f"uam-case-{case.case_id}-{time.time_ns()}",
-            )
-            futures[fut.key] = (fut, case)
-        try:
-            for fut in as_completed([f for f, _ in futures.values()]):
-                case = futures[fut.key][1]
-                try:
-                    done(fut.result())
-                except Exception as exc:  # noqa: BLE001 - KilledWorker etc.: rerun next time
-                    done(_lost(case, exc), persist=False)
-        except KeyboardInterrupt:
-            client.cancel([f for f, _ in futures.values()])
-            raise
+        while pending and not stop:
+            finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                _collect(fut, futures[fut], done)
+        if pending:  # stopped: cancel the queue, stop the running cases, collect them
+            running = {fut for fut in pending if not fut.cancel()}
+            _signal_workers(pids, signal.SIGINT)
+            finished, late = wait(running, timeout=STOP_GRACE_S)
+            for fut in finished:
+                _collect(fut, futures[fut], done)
+            if late:
+                _signal_workers(pids, signal.SIGTERM)
     finally:
-        if own:
-            client.close()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _collect(fut, case: Case, done) -> None:
+    """Record a finished future: an interrupted case is not persisted (rerun next time)."""
+    try:
+        rec = fut.result()
+    except Exception as exc:  # noqa: BLE001 - a dead worker: not recorded, rerun
+        done(_lost(case, exc), persist=False)
+        return
+    done(rec, persist=rec["status"] != RunStatus.INTERRUPTED)
+
+
+def _signal_workers(pids, signum: int) -> None:
+    """Send ``signum`` to every worker that has reported its pid."""
+    known = []
+    while not pids.empty():
+        known.append(pids.get())
+    for pid in known:
+        try:
+            os.kill(pid, signum)
+        except ProcessLookupError:
+            pass
+    for pid in known:  # keep them for a second signal
+        pids.put(pid)
+
+
+def connect_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S):
+    """A ``distributed.Client`` of ``address``, or one clear error after ``timeout_s``.
+
+    Raises:
+        SweepSpecError: no scheduler answered (names the address and the wait).
+    """
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise SweepSpecError(
+            f"--scheduler {address}: no Dask scheduler answered within {timeout_s:g} s "
+            f"({exc}); check the address and that `dask scheduler` runs there"
+        ) from exc
+
+
+def _run_dask(todo: list[Case], cases_dir: str, keep_runs: bool, client, done, stop) -> None:
+    """The cases as Dask tasks. On a stop request the tasks left are cancelled."""
+    from distributed import wait as dask_wait
+
+    futures = {}
+    for case in todo:
+        fut = client.submit(
+            run_case,
+            case,
+            cases_dir,
+            keep_runs,
+            pure=False,
+            key=f"uam-case-{case.case_id}-{time.time_ns()}",
+        )
+        futures[fut.key] = (fut, case)
+    pending = [f for f, _ in futures.values()]
+    try:
+        while pending and not stop:
+            try:
+                result = dask_wait(pending, timeout=0.25, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            for fut in result.done:
+                _collect(fut, futures[fut.key][1], done)
+            pending = list(result.not_done)
+    finally:
+        if pending:
+            client.cancel(pending)
 
 
 def _write_spec_copy(spec: SweepSpec, out_dir: Path, n_cases: int) -> None:

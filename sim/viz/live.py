@@ -478,10 +478,26 @@ def _bridge_main(port: int, zmq_port: int) -> None:
     print(f"zmq_url={bridge.zmq_url}", flush=True)
     print(f"web_url={bridge.web_url}", flush=True)
     sys.stdout = open(os.devnull, "w")  # noqa: SIM115  (the bridge prints; nobody reads)
+    _end_with_parent()
     try:
         bridge.run()
     except KeyboardInterrupt:
         pass
+
+
+def _end_with_parent(period_ms: int = 500) -> None:
+    """Exit once the process that started the bridge is gone (it runs in a session of
+    its own, so a terminal's Ctrl-C does not reach it, and a parent killed by SIGTERM
+    or SIGKILL cannot stop it): reparenting changes ``os.getppid()``."""
+    import tornado.ioloop
+
+    parent = os.getppid()
+
+    def check() -> None:
+        if os.getppid() != parent:
+            os._exit(0)
+
+    tornado.ioloop.PeriodicCallback(check, period_ms).start()
 
 
 if __name__ == "__main__":
