@@ -61,7 +61,8 @@ through the k_bar R z_omega term of eq. 5.63; 2 is the best of these and keeps
 omega_d_dot (proportional to k_omega z_omega) moderate. Override with
 ``gains={"k_omega": ...}``.
 
-Saturated yaw error (gain ``z_psi_max`` = c [rad], default 0 = off, the thesis law; set
+Saturated yaw error (gain ``z_psi_max`` = c [rad], default 0 = off, the thesis law, ``inf`` in
+the parameter row as every bound that is off (``controllers.bounds``); set
 to 0.5 in ``FULL_SIMULATOR_GAINS``). With ``s = c tanh(z_psi/c)`` and ``D = ds/dz`` the yaw
 backstepping is redone on ``c^2 log cosh(z_psi/c)`` (gradient s) instead of z_psi^2/2::
 
@@ -109,8 +110,9 @@ Kernels (issue 12, one implementation): the per-vehicle law is :func:`_law` (com
 on row views); :func:`evaluate`, :func:`project` and :func:`lyapunov` (V_4c) are its
 batch kernels over K vehicles (``BATCH_LAW``), and the ``ABSCModified`` object is their
 K = 1 view. Parameter row (``ABSCModified.params``, (50,) float64): the head of
-``controllers/adaptive_backstepping.py`` (columns 0:46, ``AB_*``), then ``46 k_omega``,
-``47 k_psi2``, ``48 z_psi_max`` [rad] (0 = off), ``49 omega_d_max`` [rad/s].
+``controllers/adaptive_backstepping.py`` (columns 0:46, ``P_*``), then ``46 k_omega``,
+``47 k_psi2``, ``48 z_psi_max`` [rad] (``inf`` = off: the gain 0), ``49 omega_d_max``
+[rad/s].
 """
 
 from __future__ import annotations
@@ -122,21 +124,21 @@ import numpy as np
 
 from controllers import backstepping_common as bc
 from controllers.adaptive_backstepping import (
-    AB_A_HAT_MAX,
-    AB_A_HAT_MIN,
-    AB_D_F_MAX,
-    AB_K1,
-    AB_K2,
-    AB_K3,
-    AB_K4,
-    AB_K_BAR,
-    AB_K_DF,
-    AB_K_PSI1,
-    AB_LAMBDA,
-    AB_PROJECTION,
-    AB_SIZE,
-    AB_U_MAX,
-    AB_U_MIN,
+    P_A_HAT_MAX,
+    P_A_HAT_MIN,
+    P_D_F_MAX,
+    P_HEAD_SIZE,
+    P_K1,
+    P_K2,
+    P_K3,
+    P_K4,
+    P_K_BAR,
+    P_K_DF,
+    P_K_PSI1,
+    P_LAMBDA,
+    P_PROJECTION,
+    P_U_MAX,
+    P_U_MIN,
     XC_D_F,
     XC_D_TAU,
     XC_J_V,
@@ -150,22 +152,19 @@ from controllers.adaptive_backstepping import (
 )
 from controllers.backstepping_common import (
     mass_and_thrust_rates,
-    mat_t_vec,
-    mat_vec,
     nominal_rates,
     omega_d_dot_modified,
     position_terms,
-    project_box3,
     rotation_of,
-    vec3,
     yaw_row,
 )
 from controllers.base import BatchLaw
+from controllers.bounds import project_box3, saturation_energy, smooth_saturation
 from controllers.gains import resolve_gains
 from controllers.regressors import regressor_entries, regressor_times
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
-from uam_pin.rotations import dot3, wrap
+from uam_pin.rotations import dot3, mat_t_vec, mat_vec, sub3, vec3, wrap
 from uam_pin.types import (
     CMD_SIZE,
     REF_PSI,
@@ -193,27 +192,9 @@ DEFAULT_GAINS: dict[str, object] = {
 
 #: Parameter columns after the shared head (module docstring).
 P_K_OMEGA, P_K_PSI2, P_Z_PSI_MAX, P_OMEGA_D_MAX, P_SIZE = (
-    AB_SIZE, AB_SIZE + 1, AB_SIZE + 2, AB_SIZE + 3, AB_SIZE + 4)
+    P_HEAD_SIZE, P_HEAD_SIZE + 1, P_HEAD_SIZE + 2, P_HEAD_SIZE + 3, P_HEAD_SIZE + 4)
 #: The integrated angular-velocity command omega_d (3).
 XC_OMEGA_D = XC_VARIANT
-
-
-@njit(cache=True)
-def yaw_saturation(z, c):
-    """(s_psi, ds_psi/dz) of the saturated yaw error ``s = c tanh(z / c)`` ((z, 1) when c = 0)."""
-    if c == 0.0:
-        return z, 1.0
-    th = math.tanh(z / c)
-    return c * th, 1.0 - th * th
-
-
-@njit(cache=True)
-def yaw_energy(z, c):
-    """The yaw term of V_4b: z^2 / 2, or c^2 log cosh(z / c) (gradient s_psi) when c > 0."""
-    if c == 0.0:
-        return 0.5 * z * z
-    x = abs(z) / c  # log cosh x = x + log1p(exp(-2x)) - log 2, stable for large x
-    return c * c * (x + math.log1p(math.exp(-2.0 * x)) - math.log(2.0))
 
 
 @njit(cache=True)
@@ -224,9 +205,9 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
         (z1, z2, z3, sigma1, sigma2, s, z_omega, z_psi, z_psi1, z_psi2, m, omega_d,
         omega_d_dot, z4, a_hat, u), 3-vectors as tuples.
     """
-    k1, k2, k3, k_df, k_bar = p[AB_K1], p[AB_K2], p[AB_K3], p[AB_K_DF], p[AB_K_BAR]
-    k_psi1 = p[AB_K_PSI1]
-    proj = p[AB_PROJECTION] != 0.0
+    k1, k2, k3, k_df, k_bar = p[P_K1], p[P_K2], p[P_K3], p[P_K_DF], p[P_K_BAR]
+    k_psi1 = p[P_K_PSI1]
+    proj = p[P_PROJECTION] != 0.0
     a_hat, u = a_hat_u(xc, p)
     au = a_hat * u
     R = rotation_of(y)
@@ -236,30 +217,30 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     RTs = mat_t_vec(R, s)
     z_omega = (-au * omega[1] + RTs[0], -au * -omega[0] + RTs[1], 0.0)  # eq. 5.56
     a_dot, d_au, act_a, act_u = mass_and_thrust_rates(
-        p[AB_LAMBDA], sigma2, (R[2], R[5], R[8]), RTs[2], a_hat, u, p[AB_A_HAT_MIN],
-        p[AB_A_HAT_MAX], p[AB_U_MIN], p[AB_U_MAX], proj,
+        p[P_LAMBDA], sigma2, (R[2], R[5], R[8]), RTs[2], a_hat, u, p[P_A_HAT_MIN],
+        p[P_A_HAT_MAX], p[P_U_MIN], p[P_U_MAX], proj,
     )  # eq. 5.62 and the thrust 5.64 (= 5.15 with the projected a_hat_dot)
     Rz = mat_vec(R, z_omega)
     d_f_dot, act_df = project_box3(
         d_f_hat, (k_df * (sigma2[0] + k_bar * Rz[0]), k_df * (sigma2[1] + k_bar * Rz[1]),
-                  k_df * (sigma2[2] + k_bar * Rz[2])), p[AB_D_F_MAX], proj,
+                  k_df * (sigma2[2] + k_bar * Rz[2])), p[P_D_F_MAX], proj,
     )  # eq. 5.63 (on d_f_hat)
     s_bar = nominal_rates(z1, z2, z3, R, omega, au, d_au, d_f_dot, ref, k1, k2, k3, k_df)
     phi, theta = y[STATE_ETA], y[STATE_ETA + 1]
     m = yaw_row(phi, theta)
     z_psi = wrap(y[STATE_ETA + 2] - ref[REF_PSI])
-    z_psi1, D_psi = yaw_saturation(z_psi, p[P_Z_PSI_MAX])  # s_psi; = z_psi when off
+    z_psi1, D_psi, _ = smooth_saturation(z_psi, p[P_Z_PSI_MAX])  # s_psi; = z_psi when off
     z_psi2 = k_psi1 * z_psi1 + dot3(m, omega) - ref[REF_PSI_DOT]
     omega_d_dot = omega_d_dot_modified(
         z3, s, R, omega, phi, theta, au, s_bar, z_omega, z_psi1, z_psi2, p[P_K_OMEGA], k_df,
         k_bar, k_psi1, p[P_K_PSI2], ref[REF_PSI_DDOT], D_psi,
     )  # eqs. 5.66-5.68, 5.75
     omega_d = vec3(xc, XC_OMEGA_D)
-    z4 = (omega[0] - omega_d[0], omega[1] - omega_d[1], omega[2] - omega_d[2])
+    z4 = sub3(omega, omega_d)
     Y = regressor_entries(omega, omega_d_dot)
     YJ = regressor_times(Y, xc[XC_J_V:XC_J_V + 6])
     for i in range(3):  # eq. 5.83
-        cmd[1 + i] = -p[AB_K4 + i] * z4[i] + YJ[i] - xc[XC_D_TAU + i]
+        cmd[1 + i] = -p[P_K4 + i] * z4[i] + YJ[i] - xc[XC_D_TAU + i]
     cmd[0] = u
     xcd[0] = d_au
     xcd[1] = a_dot
@@ -286,11 +267,11 @@ def _lyapunov_terms(t, xc, y, ref, tr, p, cmd, xcd):
     E_f, E_J, E_tau, _, _ = estimation_energy(xc, tr, p, a_hat)
     zz1, zz2, zz3, zzw = dot3(z1, z1), dot3(z2, z2), dot3(z3, z3), dot3(z_omega, z_omega)
     V_3b = 0.5 * (zz1 + zz2 + zz3) + E_f
-    V_4b = V_3b + 0.5 * (zzw + z_psi2 * z_psi2) + yaw_energy(z_psi, p[P_Z_PSI_MAX])
+    V_4b = V_3b + 0.5 * (zzw + z_psi2 * z_psi2) + saturation_energy(z_psi, p[P_Z_PSI_MAX])
     V_4c = 0.5 * dot3(z4, mat_vec(tr[TRUTH_J:TRUTH_J + 9], z4)) + E_J + E_tau
-    diss_4b = (p[AB_K1] * zz1 + p[AB_K2] * zz2 + p[AB_K3] * zz3 + p[P_K_OMEGA] * zzw
-               + p[AB_K_PSI1] * z_psi1 * z_psi1 + p[P_K_PSI2] * z_psi2 * z_psi2)
-    k4 = vec3(p, AB_K4)
+    diss_4b = (p[P_K1] * zz1 + p[P_K2] * zz2 + p[P_K3] * zz3 + p[P_K_OMEGA] * zzw
+               + p[P_K_PSI1] * z_psi1 * z_psi1 + p[P_K_PSI2] * z_psi2 * z_psi2)
+    k4 = vec3(p, P_K4)
     diss_4c = k4[0] * z4[0] * z4[0] + k4[1] * z4[1] * z4[1] + k4[2] * z4[2] * z4[2]
     return V_4b, V_4c, diss_4b, diss_4c, tm
 
@@ -302,8 +283,7 @@ def _v4b_rate(tm, diss_4b, omega_dot):
     au = tm[14] * tm[15]
     c = (au * z_omega[1] + z_psi2 * m[0], au * -z_omega[0] + z_psi2 * m[1],
          au * 0.0 + z_psi2 * m[2])  # S(e3)^T z_omega a_hat u + z_psi2 m
-    e = (omega_dot[0] - omega_d_dot[0], omega_dot[1] - omega_d_dot[1],
-         omega_dot[2] - omega_d_dot[2])
+    e = sub3(omega_dot, omega_d_dot)
     return -diss_4b + dot3(c, e)
 
 
@@ -322,7 +302,7 @@ def project(t, XC, P, active):
         if active[k]:
             xc, p = XC[k], P[k]
             project_estimates(xc, p)
-            if p[AB_PROJECTION] != 0.0:
+            if p[P_PROJECTION] != 0.0:
                 b = p[P_OMEGA_D_MAX]
                 for i in range(3):
                     xc[XC_OMEGA_D + i] = min(max(xc[XC_OMEGA_D + i], -b), b)
@@ -434,7 +414,8 @@ class ABSCModified(AdaptiveBackstepping):
 
     def _variant_params(self) -> list[float]:
         g = self.gains
-        return [g["k_omega"], g["k_psi2"], self.z_psi_max, self.omega_d_max]
+        z_psi_bound = self.z_psi_max if self.z_psi_max > 0.0 else math.inf  # off (0) is inf
+        return [g["k_omega"], g["k_psi2"], z_psi_bound, self.omega_d_max]
 
     # ------------------------------------------------------------------ state
     def estimates(self, xc: np.ndarray) -> dict[str, np.ndarray]:
@@ -449,18 +430,6 @@ class ABSCModified(AdaptiveBackstepping):
                       np.array(tm[10]), np.array(tm[11]), np.array(tm[12]), np.array(tm[13]),
                       cmd[1:4].copy(), xcd)
 
-    def _yaw_error(self, z: float) -> float:
-        """s_psi = c tanh(z / c) with c = z_psi_max (z itself when off)."""
-        return float(yaw_saturation(float(z), self.z_psi_max)[0])
-
-    def _yaw_slope(self, z: float) -> float:
-        """ds_psi/dz = 1 - tanh(z / c)^2 (1 when off)."""
-        return float(yaw_saturation(float(z), self.z_psi_max)[1])
-
-    def _yaw_energy(self, z: float) -> float:
-        """The yaw term of V_4b: z^2 / 2, or c^2 log cosh(z / c) (gradient s_psi) when on."""
-        return float(yaw_energy(float(z), self.z_psi_max))
-
     # ------------------------------------------------------------------ Lyapunov
     def lyapunov_terms(
         self, t, xc, y, r, truth: Truth, omega_dot: np.ndarray | None = None
@@ -472,10 +441,10 @@ class ABSCModified(AdaptiveBackstepping):
             omega_dot: (3,) true angular acceleration [rad/s^2]; if given,
                 ``V_4b_dot`` = the right side of eq. 5.78 is returned too.
         """
-        XC, Y, REF, TR, P = self._rows(xc, y, r, truth)
-        cmd, xcd = np.empty(CMD_SIZE), np.empty(XC.shape[1])
-        V_4b, V_4c, diss_4b, diss_4c, tm = _lyapunov_terms(float(t), XC[0], Y[0], REF[0], TR[0],
-                                                           P[0], cmd, xcd)
+        k1 = self._rows(t, xc, y, r, truth)
+        cmd, xcd = np.empty(CMD_SIZE), np.empty(k1.XC.shape[1])
+        V_4b, V_4c, diss_4b, diss_4c, tm = _lyapunov_terms(
+            float(t), k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0], k1.P[0], cmd, xcd)
         out = {"V_4b": float(V_4b), "V_4c": float(V_4c), "diss_4b": float(diss_4b),
                "diss_4c": float(diss_4c)}
         if omega_dot is not None:

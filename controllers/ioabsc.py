@@ -65,9 +65,9 @@ Guard a_hat > 0 (projection, ``projection=True``): the law a_hat_dot is set to z
 a_hat <= a_min and a_hat_dot < 0 (the standard parameter projection; it keeps
 V_2_dot <= -k1|z1|^2 - k2|z2|^2 as long as the true a >= a_min), and ``post_step`` clamps
 a_hat >= a_min against integration overshoot. Every step at which the projection is
-active is counted in the last entry of xc (``estimates()["projection_count"]``) and in
-the attribute ``projection_count``. Default a_min = 1/(10 m_nominal) (a mass estimate
-at most ten times the nominal). ``projection=False`` switches all projections off.
+active is counted in the last entry of xc (``estimates()["projection_count"]``). Default
+a_min = 1/(10 m_nominal) (a mass estimate at most ten times the nominal).
+``projection=False`` switches all projections off.
 
 Robustness for a real (saturating) vehicle, beyond the thesis. ``thesis_exact=True``
 switches all of it off (the laws above, exactly as derived); the defaults keep it on,
@@ -123,7 +123,7 @@ observer differentiator (20,): the filter block is x1, x2, x3 (2 each).
 
 One implementation, compiled (DESIGN.md § Batch-first). The law above is written once,
 as the per-vehicle numba function ``_law`` on 1-D row views (scalars and 3-tuples, no
-array temporaries), and :data:`IOABSC_LAW` holds its batch kernels over K vehicles:
+array temporaries), and :data:`BATCH_LAW` holds its batch kernels over K vehicles:
 ``evaluate`` (command and xc_dot), ``project`` (the estimate projections of
 ``post_step``) and ``lyapunov`` (V_2 + V_omega,2). The class :class:`IOABSC` is the
 readable K = 1 view; ``force_command``, ``x0_for``, ``lyapunov_outer`` and
@@ -134,10 +134,11 @@ is a column of its ``params()`` row (layout: the ``P_*`` constants below; boolea
 one batch holds K different gain sets. The two differentiators have different state
 sizes; ``batch_key()`` separates them.
 
-The analytic ``attitude_reference`` option is a Python callable of t; the view writes
-its value at t into the columns ``P_ETA_D``.. of the row before each call (flag
-``P_ATT_REF``), so those columns are time-varying parameters: an engine that batches
-such an instance must refresh them (``params_at(t)``) at every evaluation.
+The analytic ``attitude_reference`` option is a Python callable of t; ``params_at(t)``
+writes its value at t into the columns ``P_ETA_D``.. of the row (flag ``P_ATT_REF``),
+so those columns are time-varying parameters: such an instance has
+``time_varying_params = True``, and the K = 1 view, like the engine
+(``controllers.base.KernelController``), refreshes them before every kernel call.
 
 eta is read from the state row (``uam_pin.types.STATE_ETA``), which does not check for
 gimbal lock: at theta = +-pi/2 the law gives non-finite values (a divergence the
@@ -172,15 +173,35 @@ from collections.abc import Callable
 import numpy as np
 
 from controllers.base import BatchLaw, KernelController
+from controllers.bounds import project_box3, project_rate, saturation_energy3, smooth_saturation
 from controllers.filters import LowPassDifferentiator, lowpass_accel
 from controllers.gains import resolve_gains
 from controllers.observer_differentiator import ObserverDifferentiator, observer_derivative
-from controllers.regressors import J_from_Jv, Jv_from_J
+from controllers.regressors import (
+    J_from_Jv,
+    Jv_from_J,
+    inertia_estimate_energy,
+    regressor_entries,
+    regressor_t_times,
+    regressor_times,
+)
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
-from uam_pin.rotations import dot3, wrap
+from uam_pin.model import GRAVITY  # [m/s^2], the plant's
+from uam_pin.rotations import (
+    W_dot_times,
+    W_inv_T_times,
+    W_inv_times,
+    W_times,
+    dot3,
+    euler_trig,
+    mat_t_vec,
+    scale3,
+    sub3,
+    vec3,
+    wrap,
+)
 from uam_pin.types import (
-    CMD_SIZE,
     CMD_TAU,
     CMD_U,
     REF_A,
@@ -197,20 +218,16 @@ from uam_pin.types import (
     TRUTH_D_TAU,
     TRUTH_J,
     TRUTH_M,
-    Command,
     Reference,
     Truth,
     VehicleState,
-    command_from_row,
 )
 
-__all__ = ["IOABSC", "IOABSC_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "GRAVITY",
+__all__ = ["IOABSC", "BATCH_LAW", "DEFAULT_GAINS", "force_to_thrust_attitude", "thrust_attitude",
+           "GRAVITY",
            "P_SIZE", "PARAM_NAMES"]
 
-#: Gravitational acceleration [m/s^2] (= uam_pin.model.GRAVITY).
-GRAVITY = 9.81
 _INF = math.inf
-_LOG2 = math.log(2.0)
 
 #: Table 4.3.
 DEFAULT_GAINS: dict[str, object] = {
@@ -225,17 +242,17 @@ DEFAULT_GAINS: dict[str, object] = {
 }
 
 # ------------------------------------------------------------------ xc layout
-XC_A, XC_DF, XC_JV, XC_DT = 0, 1, 4, 10
+XC_A_HAT, XC_D_F, XC_J_V, XC_D_TAU = 0, 1, 4, 10
 #: The differentiator state starts here: x1 (phi_d, theta_d) at 13, x2 at 15 (and the
 #: observer's x3 at 17); the projection count is the last entry (17 or 19).
-XC_FILT = 13
+XC_FILTER = 13
 
 # ------------------------------------------------------ parameter row layout
 #: Gains (Table 4.3): k1, k2, lambda, k_df, k_eta, k_omega; Gamma (6), Upsilon (3).
 P_K1, P_K2, P_LAMBDA, P_K_DF, P_K_ETA, P_K_OMEGA, P_GAMMA, P_UPSILON = 0, 1, 2, 3, 4, 5, 6, 12
 #: Nominal mass [kg] and inertia J (9, row-major) [kg m^2] FRD (read by x0, not by the law),
 #: the initial-estimate factors m_hat0_factor, J_hat0_factor.
-P_M_NOM, P_J_NOM, P_M_HAT0_FACTOR, P_J_HAT0_FACTOR = 15, 16, 25, 26
+P_M_NOMINAL, P_J_NOMINAL, P_M_HAT0_FACTOR, P_J_HAT0_FACTOR = 15, 16, 25, 26
 #: Projection (0/1), a_min, a_max [1/kg], d_f_max [m/s^2], d_tau_max [N m] (inf: off).
 P_PROJECTION, P_A_MIN, P_A_MAX, P_D_F_MAX, P_D_TAU_MAX = 27, 28, 29, 30, 31
 #: Saturated errors z1_max [m], z_eta_max [rad] (inf: off).
@@ -275,8 +292,9 @@ _DIFF_LOWPASS, _DIFF_OBSERVER = 0.0, 1.0
 
 # ---------------------------------------------------------------- scalar pieces
 @njit(cache=True)
-def _thrust_attitude(F0, F1, F2, psi):
-    """Eq. 4.4 on scalars: (u, phi_d, theta_d) realizing F = u R e3 at yaw psi."""
+def thrust_attitude(F0, F1, F2, psi):
+    """Eq. 4.4 on scalars (the compiled kernel of :func:`force_to_thrust_attitude`):
+    (u, phi_d, theta_d) realizing F = u R e3 at yaw psi."""
     u = math.sqrt(F0 * F0 + F1 * F1 + F2 * F2)
     if u <= 1e-12:
         return 0.0, 0.0, 0.0
@@ -295,39 +313,8 @@ def force_to_thrust_attitude(F: np.ndarray, psi: float) -> tuple[float, float, f
     Returns:
         (u, phi_d, theta_d). ``theta_d = atan2(.., F3)`` equals the printed arctan for F3 > 0.
     """
-    u, phi, theta = _thrust_attitude(float(F[0]), float(F[1]), float(F[2]), float(psi))
+    u, phi, theta = thrust_attitude(float(F[0]), float(F[1]), float(F[2]), float(psi))
     return float(u), float(phi), float(theta)
-
-
-@njit(cache=True)
-def _sat(z, c):
-    """Smooth saturation s = c tanh(z/c) of one component and its slope ds/dz
-    (identity and 1 for c = inf)."""
-    if c == _INF:
-        return z, 1.0
-    th = math.tanh(z / c)
-    return c * th, 1.0 - th * th
-
-
-@njit(cache=True)
-def _sat_energy(z, c):
-    """sum c^2 log cosh(z_i/c) of a 3-tuple, whose gradient is the saturation s
-    (|z|^2/2 for c = inf)."""
-    if c == _INF:
-        return 0.5 * dot3(z, z)
-    total = 0.0
-    for i in range(3):
-        x = abs(z[i]) / c
-        total += x + math.log1p(math.exp(-2.0 * x)) - _LOG2
-    return c * c * total
-
-
-@njit(cache=True)
-def _project_rate(x, x_dot, bound):
-    """x_dot, or 0 where it pushes x outside [-bound, bound] at the boundary."""
-    if (x >= bound and x_dot > 0.0) or (x <= -bound and x_dot < 0.0):
-        return 0.0
-    return x_dot
 
 
 @njit(cache=True)
@@ -344,13 +331,11 @@ def _outer_errors(y, ref, p):
     """(z1, s1, ds1, e_v, z2), 3-tuples: z1 = p - p_d (4.5), s1 its saturation (z1 when
     off), e_v = v - v_d, z2 = e_v + k1 s1 (4.7)."""
     k1, c = p[P_K1], p[P_Z1_MAX]
-    z1 = (y[STATE_P] - ref[REF_P], y[STATE_P + 1] - ref[REF_P + 1],
-          y[STATE_P + 2] - ref[REF_P + 2])
-    e_v = (y[STATE_V] - ref[REF_V], y[STATE_V + 1] - ref[REF_V + 1],
-           y[STATE_V + 2] - ref[REF_V + 2])
-    s0, d0 = _sat(z1[0], c)
-    s1_, d1 = _sat(z1[1], c)
-    s2, d2 = _sat(z1[2], c)
+    z1 = sub3(vec3(y, STATE_P), vec3(ref, REF_P))
+    e_v = sub3(vec3(y, STATE_V), vec3(ref, REF_V))
+    s0, d0, _ = smooth_saturation(z1[0], c)
+    s1_, d1, _ = smooth_saturation(z1[1], c)
+    s2, d2, _ = smooth_saturation(z1[2], c)
     s1 = (s0, s1_, s2)
     z2 = (e_v[0] + k1 * s0, e_v[1] + k1 * s1_, e_v[2] + k1 * s2)
     return z1, s1, (d0, d1, d2), e_v, z2
@@ -365,30 +350,24 @@ def _outer(xc, y, ref, p):
         force F of eq. 4.16 [N] NED, the estimate rates (4.14 corrected, projected), and
         thrust and raw roll/pitch command of eq. 4.4.
     """
-    k1, k2, a_hat = p[P_K1], p[P_K2], xc[XC_A]
+    k1, k2, a_hat = p[P_K1], p[P_K2], xc[XC_A_HAT]
     saturated = p[P_Z1_MAX] != _INF
     z1, s1, ds1, e_v, z2 = _outer_errors(y, ref, p)
-    F0 = _force_component(0.0, xc[XC_DF], ref[REF_A], s1[0], ds1[0], e_v[0], z2[0],
+    F0 = _force_component(0.0, xc[XC_D_F], ref[REF_A], s1[0], ds1[0], e_v[0], z2[0],
                           k1, k2, a_hat, saturated)
-    F1 = _force_component(0.0, xc[XC_DF + 1], ref[REF_A + 1], s1[1], ds1[1], e_v[1], z2[1],
+    F1 = _force_component(0.0, xc[XC_D_F + 1], ref[REF_A + 1], s1[1], ds1[1], e_v[1], z2[1],
                           k1, k2, a_hat, saturated)
-    F2 = _force_component(GRAVITY, xc[XC_DF + 2], ref[REF_A + 2], s1[2], ds1[2], e_v[2],
+    F2 = _force_component(GRAVITY, xc[XC_D_F + 2], ref[REF_A + 2], s1[2], ds1[2], e_v[2],
                           z2[2], k1, k2, a_hat, saturated)
     F = (F0, F1, F2)
     a_hat_dot = -p[P_LAMBDA] * dot3(z2, F)  # eq. 4.14 (corrected: estimate law)
     k_df = p[P_K_DF]
     d_f_hat_dot = (k_df * z2[0], k_df * z2[1], k_df * z2[2])  # eq. 4.14 (corrected)
-    if p[P_PROJECTION] != 0.0:  # keep a_min <= a_hat <= a_max, |d_f_hat_i| <= d_f_max
-        if (a_hat <= p[P_A_MIN] and a_hat_dot < 0.0) or (
-            a_hat >= p[P_A_MAX] and a_hat_dot > 0.0
-        ):
-            a_hat_dot = 0.0
-        b = p[P_D_F_MAX]
-        d_f_hat_dot = (_project_rate(xc[XC_DF], d_f_hat_dot[0], b),
-                       _project_rate(xc[XC_DF + 1], d_f_hat_dot[1], b),
-                       _project_rate(xc[XC_DF + 2], d_f_hat_dot[2], b))
+    proj = p[P_PROJECTION] != 0.0  # keep a_min <= a_hat <= a_max, |d_f_hat_i| <= d_f_max
+    a_hat_dot = project_rate(a_hat, a_hat_dot, p[P_A_MIN], p[P_A_MAX], proj)[0]
+    d_f_hat_dot = project_box3(vec3(xc, XC_D_F), d_f_hat_dot, p[P_D_F_MAX], proj)[0]
     psi = ref[REF_PSI] if p[P_YAW_DESIRED] != 0.0 else y[STATE_ETA + 2]
-    u, phi_d, theta_d = _thrust_attitude(F0, F1, F2, psi)  # eq. 4.4
+    u, phi_d, theta_d = thrust_attitude(F0, F1, F2, psi)  # eq. 4.4
     return z1, z2, F, a_hat_dot, d_f_hat_dot, u, phi_d, theta_d
 
 
@@ -398,16 +377,16 @@ def _differentiator(xc, p, u0, u1):
     """The attitude-command differentiator of both channels at input (u0, u1) = (phi_d,
     theta_d): (value, rate, accel, x3_dot), each a 2-tuple (x3_dot: the observer's third
     state rate; 0 for the low-pass filter, which has none)."""
-    x10, x11 = xc[XC_FILT], xc[XC_FILT + 1]
-    x20, x21 = xc[XC_FILT + 2], xc[XC_FILT + 3]
+    x10, x11 = xc[XC_FILTER], xc[XC_FILTER + 1]
+    x20, x21 = xc[XC_FILTER + 2], xc[XC_FILTER + 3]
     if p[P_DIFF] == _DIFF_LOWPASS:
         w2, two_zw, vmax, rmax = p[P_LP_W2], p[P_LP_TWO_ZW], p[P_TILT_MAX], p[P_TILT_RATE_MAX]
         acc0 = lowpass_accel(x10, x20, u0, w2, two_zw, vmax, rmax)
         acc1 = lowpass_accel(x11, x21, u1, w2, two_zw, vmax, rmax)
         return (x10, x11), (x20, x21), (acc0, acc1), (0.0, 0.0)
     l1, l2, l3 = p[P_OBS_L1], p[P_OBS_L2], p[P_OBS_L3]
-    r0, a0, j0 = observer_derivative(x10, x20, xc[XC_FILT + 4], u0, l1, l2, l3)
-    r1, a1, j1 = observer_derivative(x11, x21, xc[XC_FILT + 5], u1, l1, l2, l3)
+    r0, a0, j0 = observer_derivative(x10, x20, xc[XC_FILTER + 4], u0, l1, l2, l3)
+    r1, a1, j1 = observer_derivative(x11, x21, xc[XC_FILTER + 5], u1, l1, l2, l3)
     return (x10, x11), (r0, r1), (a0, a1), (j0, j1)
 
 
@@ -430,21 +409,18 @@ def _attitude_reference(ref, p, value, rate, accel, phi_d, theta_d):
 @njit(cache=True)
 def _attitude_errors(y, p, eta_d, eta_d_dot):
     """z_eta (4.31, yaw wrapped), its saturation s_eta and slope ds_eta, sigma = eta_d_dot
-    - k_eta s_eta and z_omega = omega - W sigma (4.32), 3-tuples, and (cf, sf, ct, st)."""
+    - k_eta s_eta and z_omega = omega - W sigma (4.32), 3-tuples, and the trigonometry
+    ``w`` of W(eta) (``uam_pin.rotations.euler_trig``)."""
     k_eta, c = p[P_K_ETA], p[P_Z_ETA_MAX]
     phi, theta = y[STATE_ETA], y[STATE_ETA + 1]
     z_eta = (phi - eta_d[0], theta - eta_d[1], wrap(y[STATE_ETA + 2] - eta_d[2]))
-    s0, d0 = _sat(z_eta[0], c)
-    s1, d1 = _sat(z_eta[1], c)
-    s2, d2 = _sat(z_eta[2], c)
+    s0, d0, _ = smooth_saturation(z_eta[0], c)
+    s1, d1, _ = smooth_saturation(z_eta[1], c)
+    s2, d2, _ = smooth_saturation(z_eta[2], c)
     sigma = (eta_d_dot[0] - k_eta * s0, eta_d_dot[1] - k_eta * s1, eta_d_dot[2] - k_eta * s2)
-    cf, sf = math.cos(phi), math.sin(phi)
-    ct, st = math.cos(theta), math.sin(theta)
-    # W(eta) of eq. 2.4: [[1, 0, -st], [0, cf, sf ct], [0, -sf, cf ct]]
-    z_omega = (y[STATE_OMEGA] - (sigma[0] - st * sigma[2]),
-               y[STATE_OMEGA + 1] - (cf * sigma[1] + sf * ct * sigma[2]),
-               y[STATE_OMEGA + 2] - (-sf * sigma[1] + cf * ct * sigma[2]))
-    return z_eta, (s0, s1, s2), (d0, d1, d2), sigma, z_omega, (cf, sf, ct, st)
+    w = euler_trig(phi, theta)
+    z_omega = sub3(vec3(y, STATE_OMEGA), W_times(w, sigma))
+    return z_eta, (s0, s1, s2), (d0, d1, d2), sigma, z_omega, w
 
 
 @njit(cache=True)
@@ -452,21 +428,9 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
     """The inner loop (Sec. 4.3) of one vehicle: (tau (4.41), J_v_hat_dot (4.43 corrected),
     d_tau_hat_dot (4.43 corrected, projected)), 3-, 6- and 3-tuples."""
     k_eta, k_omega = p[P_K_ETA], p[P_K_OMEGA]
-    z_eta, s, ds, sigma, z, trig = _attitude_errors(y, p, eta_d, eta_d_dot)
-    cf, sf, ct, st = trig
-    w1, w2, w3 = y[STATE_OMEGA], y[STATE_OMEGA + 1], y[STATE_OMEGA + 2]
-    tt = math.tan(y[STATE_ETA + 1])
-    # W^-1 (eta_dot = W^-1 omega, eq. 4.3c): [[1, sf tt, cf tt], [0, cf, -sf], [0, sf/ct, cf/ct]]
-    wi01, wi02, wi21, wi22 = sf * tt, cf * tt, sf / ct, cf / ct
-    dphi = w1 + wi01 * w2 + wi02 * w3
-    dtheta = cf * w2 - sf * w3
-    # W_dot(eta, eta_dot): [[0, 0, -ct dth], [0, -sf dph, cf ct dph - sf st dth],
-    #                       [0, -cf dph, -sf ct dph - cf st dth]]
-    wd02 = -ct * dtheta
-    wd11, wd12 = -sf * dphi, cf * ct * dphi - sf * st * dtheta
-    wd21, wd22 = -cf * dphi, -sf * ct * dphi - cf * st * dtheta
-    Wd_sigma = (wd02 * sigma[2], wd11 * sigma[1] + wd12 * sigma[2],
-                wd21 * sigma[1] + wd22 * sigma[2])
+    z_eta, s, ds, sigma, z, w = _attitude_errors(y, p, eta_d, eta_d_dot)
+    omega = vec3(y, STATE_OMEGA)
+    Wd_sigma = W_dot_times(w, W_inv_times(w, omega), sigma)  # eta_dot = W^-1 omega (4.3c)
     if p[P_Z_ETA_MAX] == _INF:  # eq. 4.35
         kk = k_eta * k_eta
         x = (eta_d_ddot[0] + kk * z_eta[0], eta_d_ddot[1] + kk * z_eta[1],
@@ -476,49 +440,26 @@ def _inner(xc, y, p, eta_d, eta_d_dot, eta_d_ddot):
         kk = k_eta * k_eta
         x = (eta_d_ddot[0] + kk * ds[0] * s[0], eta_d_ddot[1] + kk * ds[1] * s[1],
              eta_d_ddot[2] + kk * ds[2] * s[2])
-        q = (ds[0] * (z[0] + wi01 * z[1] + wi02 * z[2]), ds[1] * (cf * z[1] - sf * z[2]),
-             ds[2] * (wi21 * z[1] + wi22 * z[2]))
-        damp = (k_eta * q[0] - k_eta * st * q[2], k_eta * cf * q[1] + k_eta * (sf * ct) * q[2],
-                k_eta * -sf * q[1] + k_eta * (cf * ct) * q[2])
-    W_x = (x[0] - st * x[2], cf * x[1] + sf * ct * x[2], -sf * x[1] + cf * ct * x[2])
+        Wi_z = W_inv_times(w, z)
+        q = (ds[0] * Wi_z[0], ds[1] * Wi_z[1], ds[2] * Wi_z[2])  # D_eta W^-1 z_omega
+        damp = scale3(k_eta, W_times(w, q))  # k_eta W D_eta W^-1 z_omega
+    W_x = W_times(w, x)
     b0 = Wd_sigma[0] + W_x[0] - damp[0]  # omega_bar_d, eq. 4.35
     b1 = Wd_sigma[1] + W_x[1] - damp[1]
     b2 = Wd_sigma[2] + W_x[2] - damp[2]
-    # Y = Phi(omega) + Psi(omega_bar_d), eq. 4.36 (controllers.regressors), J_v order
-    # [Jxx, Jyy, Jzz, Jxy, Jyz, Jzx]
-    Y0 = (b0, -w2 * w3, w2 * w3, -w1 * w3 + b1, w2 * w2 - w3 * w3, w1 * w2 + b2)
-    Y1 = (w1 * w3, b1, -w1 * w3, w2 * w3 + b0, -w1 * w2 + b2, w3 * w3 - w1 * w1)
-    Y2 = (-w1 * w2, w1 * w2, b2, w1 * w1 - w2 * w2, w1 * w3 + b1, -w2 * w3 + b0)
-    Jv = (xc[XC_JV], xc[XC_JV + 1], xc[XC_JV + 2], xc[XC_JV + 3], xc[XC_JV + 4],
-          xc[XC_JV + 5])
-    YJ0 = Y0[0] * Jv[0] + Y0[1] * Jv[1] + Y0[2] * Jv[2] + Y0[3] * Jv[3] + Y0[4] * Jv[4] \
-        + Y0[5] * Jv[5]
-    YJ1 = Y1[0] * Jv[0] + Y1[1] * Jv[1] + Y1[2] * Jv[2] + Y1[3] * Jv[3] + Y1[4] * Jv[4] \
-        + Y1[5] * Jv[5]
-    YJ2 = Y2[0] * Jv[0] + Y2[1] * Jv[1] + Y2[2] * Jv[2] + Y2[3] * Jv[3] + Y2[4] * Jv[4] \
-        + Y2[5] * Jv[5]
-    # W^-T s_eta
-    v0 = s[0]
-    v1 = wi01 * s[0] + cf * s[1] + wi21 * s[2]
-    v2 = wi02 * s[0] - sf * s[1] + wi22 * s[2]
-    tau = (-k_omega * z[0] - v0 + YJ0 - xc[XC_DT],  # eq. 4.41
-           -k_omega * z[1] - v1 + YJ1 - xc[XC_DT + 1],
-           -k_omega * z[2] - v2 + YJ2 - xc[XC_DT + 2])
+    Y = regressor_entries(omega, (b0, b1, b2))  # Phi(omega) + Psi(omega_bar_d), eq. 4.36
+    YJ = regressor_times(Y, xc[XC_J_V : XC_J_V + 6])
+    v = W_inv_T_times(w, s)  # W^-T s_eta
+    tau = (-k_omega * z[0] - v[0] + YJ[0] - xc[XC_D_TAU],  # eq. 4.41
+           -k_omega * z[1] - v[1] + YJ[1] - xc[XC_D_TAU + 1],
+           -k_omega * z[2] - v[2] + YJ[2] - xc[XC_D_TAU + 2])
+    YTz = regressor_t_times(Y, z)
     g = P_GAMMA
-    J_v_hat_dot = (  # eq. 4.43 (corrected): -Gamma Y' z_omega
-        -p[g] * (Y0[0] * z[0] + Y1[0] * z[1] + Y2[0] * z[2]),
-        -p[g + 1] * (Y0[1] * z[0] + Y1[1] * z[1] + Y2[1] * z[2]),
-        -p[g + 2] * (Y0[2] * z[0] + Y1[2] * z[1] + Y2[2] * z[2]),
-        -p[g + 3] * (Y0[3] * z[0] + Y1[3] * z[1] + Y2[3] * z[2]),
-        -p[g + 4] * (Y0[4] * z[0] + Y1[4] * z[1] + Y2[4] * z[2]),
-        -p[g + 5] * (Y0[5] * z[0] + Y1[5] * z[1] + Y2[5] * z[2]),
-    )
+    J_v_hat_dot = (-p[g] * YTz[0], -p[g + 1] * YTz[1], -p[g + 2] * YTz[2],  # eq. 4.43
+                   -p[g + 3] * YTz[3], -p[g + 4] * YTz[4], -p[g + 5] * YTz[5])  # (corrected)
     d_tau_hat_dot = (p[P_UPSILON] * z[0], p[P_UPSILON + 1] * z[1], p[P_UPSILON + 2] * z[2])
-    if p[P_PROJECTION] != 0.0:  # |d_tau_hat_i| <= d_tau_max
-        b = p[P_D_TAU_MAX]
-        d_tau_hat_dot = (_project_rate(xc[XC_DT], d_tau_hat_dot[0], b),
-                         _project_rate(xc[XC_DT + 1], d_tau_hat_dot[1], b),
-                         _project_rate(xc[XC_DT + 2], d_tau_hat_dot[2], b))
+    d_tau_hat_dot = project_box3(vec3(xc, XC_D_TAU), d_tau_hat_dot, p[P_D_TAU_MAX],
+                                 p[P_PROJECTION] != 0.0)[0]  # |d_tau_hat_i| <= d_tau_max
     return tau, J_v_hat_dot, d_tau_hat_dot
 
 
@@ -536,12 +477,12 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
     cmd[CMD_U] = u
     for i in range(3):
         cmd[CMD_TAU + i] = tau[i]
-        xcd[XC_DF + i] = d_f_hat_dot[i]
-        xcd[XC_DT + i] = d_tau_hat_dot[i]
-    xcd[XC_A] = a_hat_dot
+        xcd[XC_D_F + i] = d_f_hat_dot[i]
+        xcd[XC_D_TAU + i] = d_tau_hat_dot[i]
+    xcd[XC_A_HAT] = a_hat_dot
     for i in range(6):
-        xcd[XC_JV + i] = J_v_hat_dot[i]
-    f = XC_FILT
+        xcd[XC_J_V + i] = J_v_hat_dot[i]
+    f = XC_FILTER
     xcd[f], xcd[f + 1] = rate[0], rate[1]  # x1_dot
     xcd[f + 2], xcd[f + 3] = accel[0], accel[1]  # x2_dot
     if p[P_DIFF] == _DIFF_LOWPASS:
@@ -552,7 +493,7 @@ def _law(t, xc, y, ref, tr, p, cmd, xcd):
 
 
 @njit(cache=True)
-def _evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
+def evaluate(t, XC, Y, REF, TR, P, CMD, XCD, active):
     """``BatchLaw.evaluate`` of IOABSC: ``_law`` at every active vehicle."""
     for k in range(XC.shape[0]):
         if active[k]:
@@ -566,21 +507,21 @@ def _project_one(xc, p):
     if p[P_PROJECTION] == 0.0:
         return
     a_lo, a_hi, df_hi, dt_hi = p[P_A_MIN], p[P_A_MAX], p[P_D_F_MAX], p[P_D_TAU_MAX]
-    at_bound = xc[XC_A] <= a_lo or xc[XC_A] >= a_hi
+    at_bound = xc[XC_A_HAT] <= a_lo or xc[XC_A_HAT] >= a_hi
     for i in range(3):
-        at_bound = at_bound or abs(xc[XC_DF + i]) >= df_hi or abs(xc[XC_DT + i]) >= dt_hi
+        at_bound = at_bound or abs(xc[XC_D_F + i]) >= df_hi or abs(xc[XC_D_TAU + i]) >= dt_hi
     if not at_bound:
         return
-    xc[XC_A] = min(max(xc[XC_A], a_lo), a_hi)
+    xc[XC_A_HAT] = min(max(xc[XC_A_HAT], a_lo), a_hi)
     for i in range(3):
-        xc[XC_DF + i] = min(max(xc[XC_DF + i], -df_hi), df_hi)
-        xc[XC_DT + i] = min(max(xc[XC_DT + i], -dt_hi), dt_hi)
-    pc = XC_FILT + 4 if p[P_DIFF] == _DIFF_LOWPASS else XC_FILT + 6
+        xc[XC_D_F + i] = min(max(xc[XC_D_F + i], -df_hi), df_hi)
+        xc[XC_D_TAU + i] = min(max(xc[XC_D_TAU + i], -dt_hi), dt_hi)
+    pc = XC_FILTER + 4 if p[P_DIFF] == _DIFF_LOWPASS else XC_FILTER + 6
     xc[pc] += 1.0
 
 
 @njit(cache=True)
-def _project(t, XC, P, active):
+def project(t, XC, P, active):
     """``BatchLaw.project`` of IOABSC (in place)."""
     for k in range(XC.shape[0]):
         if active[k]:
@@ -591,14 +532,13 @@ def _project(t, XC, P, active):
 def _lyapunov_outer(xc, y, ref, tr, p):
     """V_2 of eq. 4.11 (saturated form with z1_max) with the true a and d_f."""
     z1, _, _, _, z2 = _outer_errors(y, ref, p)
-    d_f_tilde = (tr[TRUTH_D_F] - xc[XC_DF], tr[TRUTH_D_F + 1] - xc[XC_DF + 1],
-                 tr[TRUTH_D_F + 2] - xc[XC_DF + 2])
-    a_tilde = 1.0 / tr[TRUTH_M] - xc[XC_A]
+    d_f_tilde = sub3(vec3(tr, TRUTH_D_F), vec3(xc, XC_D_F))
+    a_tilde = 1.0 / tr[TRUTH_M] - xc[XC_A_HAT]
     w = 0.5 / p[P_K_DF]
     e_d = 0.0
     for i in range(3):
         e_d += (w * d_f_tilde[i]) * d_f_tilde[i]
-    return (_sat_energy(z1, p[P_Z1_MAX]) + 0.5 * dot3(z2, z2) + e_d
+    return (saturation_energy3(z1, p[P_Z1_MAX]) + 0.5 * dot3(z2, z2) + e_d
             + 0.5 / p[P_LAMBDA] * (a_tilde * a_tilde))
 
 
@@ -610,25 +550,18 @@ def _lyapunov_inner(xc, y, ref, tr, p):
     value, rate, accel, _ = _differentiator(xc, p, phi_d, theta_d)
     eta_d, eta_d_dot, _ = _attitude_reference(ref, p, value, rate, accel, phi_d, theta_d)
     z_eta, _, _, _, z, _ = _attitude_errors(y, p, eta_d, eta_d_dot)
-    j = TRUTH_J
-    zJ = (z[0] * tr[j] + z[1] * tr[j + 3] + z[2] * tr[j + 6],  # z_omega' J
-          z[0] * tr[j + 1] + z[1] * tr[j + 4] + z[2] * tr[j + 7],
-          z[0] * tr[j + 2] + z[1] * tr[j + 5] + z[2] * tr[j + 8])
-    # J_v of the true J (eq. 4.36 order; controllers.regressors.Jv_from_J)
-    J_v = (tr[j], tr[j + 4], tr[j + 8], tr[j + 1], tr[j + 5], tr[j + 6])
-    e_J = 0.0
-    for i in range(6):
-        d = J_v[i] - xc[XC_JV + i]
-        e_J += d * (d / p[P_GAMMA + i])
+    J = tr[TRUTH_J : TRUTH_J + 9]
+    zJ = mat_t_vec(J, z)  # (z_omega' J)'
+    E_J = inertia_estimate_energy(J, xc[XC_J_V : XC_J_V + 6], p[P_GAMMA : P_GAMMA + 6])
     e_d = 0.0
     for i in range(3):
-        d = tr[TRUTH_D_TAU + i] - xc[XC_DT + i]
+        d = tr[TRUTH_D_TAU + i] - xc[XC_D_TAU + i]
         e_d += d * (d / p[P_UPSILON + i])
-    return _sat_energy(z_eta, p[P_Z_ETA_MAX]) + 0.5 * dot3(zJ, z) + 0.5 * e_J + 0.5 * e_d
+    return saturation_energy3(z_eta, p[P_Z_ETA_MAX]) + 0.5 * dot3(zJ, z) + E_J + 0.5 * e_d
 
 
 @njit(cache=True)
-def _lyapunov(t, XC, Y, REF, TR, P, V, active):
+def lyapunov(t, XC, Y, REF, TR, P, V, active):
     """``BatchLaw.lyapunov`` of IOABSC: V = V_2 + V_omega,2 of every active vehicle."""
     for k in range(XC.shape[0]):
         if active[k]:
@@ -637,17 +570,18 @@ def _lyapunov(t, XC, Y, REF, TR, P, V, active):
 
 
 #: The batch kernels of IOABSC (``controllers.base.BatchLaw``).
-IOABSC_LAW = BatchLaw(evaluate=_evaluate, project=_project, lyapunov=_lyapunov)
+BATCH_LAW = BatchLaw(evaluate=evaluate, project=project, lyapunov=lyapunov)
 
-_ACTIVE_ONE = np.ones(1, dtype=np.bool_)
-#: J_v index of each entry of the row-major (3, 3) J (eq. 4.36 order).
-_JV_OF_J = np.array([0, 3, 5, 3, 1, 4, 5, 4, 2])
 
 
 class IOABSC(KernelController):
     """Inner-outer loop adaptive backstepping of Ch. 4 (see the module docstring).
 
-    The K = 1 view of :data:`IOABSC_LAW`. Instances are read-only after construction
+    The K = 1 view of :data:`BATCH_LAW` (``controllers.base.KernelController``); its
+    ``lyapunov`` is V_2 + V_omega,2: each part is proven non-increasing under its own
+    loop's assumption (perfect inner loop / exact attitude-reference derivatives), not the
+    sum. With ``attitude_reference`` the instance has ``time_varying_params`` (the eta_d
+    columns, ``params_at``). Instances are read-only after construction
     (the parameter row is built once); build a new one to change a gain.
 
     Args:
@@ -670,6 +604,7 @@ class IOABSC(KernelController):
 
     name = "ioabsc"
     needs_truth = False
+    BATCH_LAW = BATCH_LAW
 
     #: The options of ``**options`` and their kinds (``controllers.check_controller_options``).
     OPTIONS = {
@@ -776,11 +711,11 @@ class IOABSC(KernelController):
                 f"ioabsc: option 'differentiator' must be 'lowpass' or 'observer', "
                 f"got {self.differentiator!r}"
             )
-        self._filt = slice(XC_FILT, XC_FILT + self.filter.n_states)
-        self._pc = XC_FILT + self.filter.n_states
+        self._filt = slice(XC_FILTER, XC_FILTER + self.filter.n_states)
+        self._pc = XC_FILTER + self.filter.n_states
         self.n_xc = self._pc + 1
-        self.projection_count = 0
-        self._params = self._build_params()
+        #: the analytic attitude reference makes the eta_d columns functions of t
+        self.time_varying_params = self.attitude_reference is not None
 
     # ------------------------------------------------------------ parameter row
     def _build_params(self) -> np.ndarray:
@@ -792,8 +727,8 @@ class IOABSC(KernelController):
         p[P_K_DF], p[P_K_ETA], p[P_K_OMEGA] = self.k_df, self.k_eta, self.k_omega
         p[P_GAMMA : P_GAMMA + 6] = self.Gamma
         p[P_UPSILON : P_UPSILON + 3] = self.Upsilon
-        p[P_M_NOM] = self.m_nominal
-        p[P_J_NOM : P_J_NOM + 9] = self.J_nominal.reshape(9)
+        p[P_M_NOMINAL] = self.m_nominal
+        p[P_J_NOMINAL : P_J_NOMINAL + 9] = self.J_nominal.reshape(9)
         p[P_M_HAT0_FACTOR], p[P_J_HAT0_FACTOR] = self.m_hat0_factor, self.J_hat0_factor
         p[P_PROJECTION] = float(self.projection)
         p[P_A_MIN], p[P_A_MAX] = self.a_min, off(self.a_max)
@@ -813,19 +748,13 @@ class IOABSC(KernelController):
         p[P_ATT_REF] = float(self.attitude_reference is not None)
         return p
 
-    def batch_law(self) -> BatchLaw:
-        return IOABSC_LAW
-
-    def params(self) -> np.ndarray:
-        """The parameter row (P_SIZE,) (layout: the ``P_*`` constants, ``PARAM_NAMES``);
-        with ``attitude_reference`` its eta_d columns are NaN: see ``params_at``."""
-        return self._params.copy()
-
     def params_at(self, t: float) -> np.ndarray:
-        """The parameter row at time t: ``params()`` with the analytic attitude reference
-        (eta_d, eta_d_dot, eta_d_ddot)(t) in its columns, if the option is set."""
-        p = self._params.copy()
+        """The parameter row at time t: ``params()`` (whose eta_d columns are NaN) with the
+        analytic attitude reference (eta_d, eta_d_dot, eta_d_ddot)(t) in its columns, if
+        the option is set (``time_varying_params``)."""
+        p = self.params()
         if self.attitude_reference is not None:
+            p = p.copy()
             eta_d, eta_d_dot, eta_d_ddot = self.attitude_reference(t)
             p[P_ETA_D : P_ETA_D + 3] = eta_d
             p[P_ETA_D_DOT : P_ETA_D_DOT + 3] = eta_d_dot
@@ -835,16 +764,12 @@ class IOABSC(KernelController):
     def batch_key(self) -> tuple:
         return (*super().batch_key(), self.differentiator, self.attitude_reference is not None)
 
-    def _rows_at(self, t, xc, y, r, truth):
-        XC, Y, REF, TR, _ = self._rows(xc, y, r, truth)
-        return XC, Y, REF, TR, self.params_at(float(t)).reshape(1, -1)
-
     # ------------------------------------------------------------------ state
     def x0(self) -> np.ndarray:
         """a_hat(0) = 1/(0.7 m), J_v_hat(0) = 0.6 J_v, d_hat = 0, filter at rest (Sec. 4.4)."""
         xc = np.zeros(self.n_xc)
-        xc[XC_A] = 1.0 / (self.m_hat0_factor * self.m_nominal)
-        xc[XC_JV : XC_JV + 6] = self.J_hat0_factor * Jv_from_J(
+        xc[XC_A_HAT] = 1.0 / (self.m_hat0_factor * self.m_nominal)
+        xc[XC_J_V : XC_J_V + 6] = self.J_hat0_factor * Jv_from_J(
             0.5 * (self.J_nominal + self.J_nominal.T))
         xc[self._filt] = self.filter.x0()
         return xc
@@ -857,8 +782,8 @@ class IOABSC(KernelController):
         acceleration outputs with gains 3 w and 3 w^2 (peaking).
         """
         xc = self.x0()
-        XC, Y, REF, _, P = self._rows_at(t, xc, y, r, None)
-        phi_d, theta_d = _outer(XC[0], Y[0], REF[0], P[0])[6:8]
+        k1 = self._rows(t, xc, y, r, None)
+        phi_d, theta_d = _outer(k1.XC[0], k1.Y[0], k1.REF[0], k1.P[0])[6:8]
         xc[self._filt] = self.filter.x0(np.array([phi_d, theta_d]))
         return xc
 
@@ -874,69 +799,39 @@ class IOABSC(KernelController):
             raise InputError(
                 f"ioabsc.estimates: xc must be (n_xc,) or (N, n_xc) with n_xc = {self.n_xc}, "
                 f"got shape {xc.shape}")
-        a_hat = xc[..., XC_A]
+        a_hat = xc[..., XC_A_HAT]
         with np.errstate(divide="ignore"):
             m_hat = np.where(a_hat != 0, 1.0 / np.where(a_hat != 0, a_hat, 1.0), np.inf)
-        J_v_hat = xc[..., XC_JV : XC_JV + 6].copy()
-        if xc.ndim == 1:
-            J_hat = J_from_Jv(J_v_hat)
-        else:  # J_from_Jv of every row
-            J_hat = J_v_hat[..., _JV_OF_J].reshape(*xc.shape[:-1], 3, 3)
+        J_v_hat = xc[..., XC_J_V : XC_J_V + 6].copy()
+        J_hat = J_from_Jv(J_v_hat)  # (..., 3, 3)
         return {
             "a_hat": np.float64(a_hat) if xc.ndim == 1 else a_hat.copy(),
             "m_hat": np.float64(m_hat) if xc.ndim == 1 else m_hat,
-            "d_f_hat": xc[..., XC_DF : XC_DF + 3].copy(),
+            "d_f_hat": xc[..., XC_D_F : XC_D_F + 3].copy(),
             "J_v_hat": J_v_hat,
             "J_hat": J_hat,
-            "d_tau_hat": xc[..., XC_DT : XC_DT + 3].copy(),
-            "phi_theta_d": xc[..., XC_FILT : XC_FILT + 2].copy(),
-            "phi_theta_d_dot": xc[..., XC_FILT + 2 : XC_FILT + 4].copy(),
+            "d_tau_hat": xc[..., XC_D_TAU : XC_D_TAU + 3].copy(),
+            "phi_theta_d": xc[..., XC_FILTER : XC_FILTER + 2].copy(),
+            "phi_theta_d_dot": xc[..., XC_FILTER + 2 : XC_FILTER + 4].copy(),
             "projection_count": (np.float64(xc[self._pc]) if xc.ndim == 1
                                  else xc[..., self._pc].copy()),
         }
 
     # --------------------------------------------------------------- interface
-    def evaluate(self, t, xc, y, r, truth=None) -> tuple[np.ndarray, Command]:
-        """(xc_dot (n_xc,), Command): thrust u = |F| [N] (eq. 4.4), torque tau (eq. 4.41)
-        [N m] FRD, and the adaptive laws 4.14, 4.43 (corrected) and the differentiator ODE."""
-        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
-        CMD = np.empty((1, CMD_SIZE))
-        XCD = np.empty_like(XC)
-        _evaluate(float(t), XC, Y, REF, TR, P, CMD, XCD, _ACTIVE_ONE)
-        return XCD[0], command_from_row(CMD[0])
-
     def force_command(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference) -> np.ndarray:
         """The outer-loop force F = u R e3 of eq. 4.16 [N], NED (for a perfect inner loop)."""
-        XC, Y, REF, _, P = self._rows_at(t, xc, y, r, None)
-        return np.array(_outer(XC[0], Y[0], REF[0], P[0])[2])
-
-    def post_step(self, t: float, xc: np.ndarray) -> np.ndarray:
-        """Projection: clamp a_hat to [a_min, a_max] and d_f_hat, d_tau_hat to their boxes
-        after the step; counts the steps at which a bound was reached (last entry of xc
-        and the attribute ``projection_count``)."""
-        out = super().post_step(t, xc)
-        if out[self._pc] != xc[self._pc]:
-            self.projection_count += 1
-        return out
+        k1 = self._rows(t, xc, y, r, None)
+        return np.array(_outer(k1.XC[0], k1.Y[0], k1.REF[0], k1.P[0])[2])
 
     # --------------------------------------------------------------- Lyapunov
     def lyapunov_outer(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
                        truth: Truth) -> float:
         """V_2 of eq. 4.11 with the true a and d_f."""
-        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
-        return float(_lyapunov_outer(XC[0], Y[0], REF[0], TR[0], P[0]))
+        k1 = self._rows(t, xc, y, r, truth)
+        return float(_lyapunov_outer(k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0], k1.P[0]))
 
     def lyapunov_inner(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
                        truth: Truth) -> float:
         """V_omega,2 of eq. 4.39 (with Upsilon^-1, see errata) with the true J and d_tau."""
-        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
-        return float(_lyapunov_inner(XC[0], Y[0], REF[0], TR[0], P[0]))
-
-    def lyapunov(self, t: float, xc: np.ndarray, y: VehicleState, r: Reference,
-                 truth: Truth) -> float:
-        """V_2 + V_omega,2. Each part is proven non-increasing under its own loop's
-        assumption (perfect inner loop / exact attitude-reference derivatives), not the sum."""
-        XC, Y, REF, TR, P = self._rows_at(t, xc, y, r, truth)
-        V = np.empty(1)
-        _lyapunov(float(t), XC, Y, REF, TR, P, V, _ACTIVE_ONE)
-        return float(V[0])
+        k1 = self._rows(t, xc, y, r, truth)
+        return float(_lyapunov_inner(k1.XC[0], k1.Y[0], k1.REF[0], k1.TR[0], k1.P[0]))

@@ -1,7 +1,7 @@
 """UDBSC: backstepping with known parameters and the disturbance left uncompensated (Sec. 5.6).
 
 "Unknown Disturbance Backstepping Control": the law of
-``backstepping_common.known_model_law`` with the true mass and inertia but
+``known_model.known_model_law`` with the true mass and inertia but
 ``d_f = d_tau = 0`` in the model. By default the parameters come from the truth
 channel (``parameters="truth"``, ``needs_truth = True``: only m and J are read,
 never d_f or d_tau); ``parameters="nominal"`` uses m_nominal, J_nominal instead
@@ -16,8 +16,8 @@ of Table 5.1.
 
 Kernels (issue 12): :func:`_law` (per vehicle, compiled), batch :func:`evaluate`,
 :func:`project`, :func:`lyapunov` (``BATCH_LAW``); the ``UDBSC`` object is their K = 1
-view. Parameter row (``UDBSC.params``, (21,) float64): the baselines' head ``KM_*`` of
-``backstepping_common`` (columns 0:20), then ``20 use_truth`` (1: m, J from the truth
+view. Parameter row (``UDBSC.params``, (21,) float64): the baselines' head ``P_*`` of
+``known_model`` (columns 0:20), then ``20 use_truth`` (1: m, J from the truth
 row; 0: m_nominal, J_nominal of the head).
 """
 
@@ -25,16 +25,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from controllers.backstepping_common import (
-    KM_J_NOMINAL,
-    KM_M_NOMINAL,
-    KM_SIZE,
+from controllers.base import BatchLaw
+from controllers.known_model import (
+    P_HEAD_SIZE,
+    P_J_NOMINAL,
+    P_M_NOMINAL,
     KnownModelController,
     known_model_lyapunov_of,
     known_model_project,
     known_model_step,
 )
-from controllers.base import BatchLaw
 from uam_pin.errors import ConfigError, InputError
 from uam_pin.jit import njit
 from uam_pin.types import CMD_SIZE, TRUTH_J, TRUTH_M
@@ -42,7 +42,7 @@ from uam_pin.types import CMD_SIZE, TRUTH_J, TRUTH_M
 __all__ = ["UDBSC", "BATCH_LAW", "evaluate", "project", "lyapunov"]
 
 #: Parameter column after the baselines' head (module docstring).
-P_USE_TRUTH, P_SIZE = KM_SIZE, KM_SIZE + 1
+P_USE_TRUTH, P_SIZE = P_HEAD_SIZE, P_HEAD_SIZE + 1
 
 
 @njit(cache=True)
@@ -51,7 +51,7 @@ def _model(xc, tr, p):
     zero = (0.0, 0.0, 0.0)
     if p[P_USE_TRUTH] != 0.0:
         return 1.0 / tr[TRUTH_M], tr[TRUTH_J:TRUTH_J + 9], zero, zero
-    return 1.0 / p[KM_M_NOMINAL], p[KM_J_NOMINAL:KM_J_NOMINAL + 9], zero, zero
+    return 1.0 / p[P_M_NOMINAL], p[P_J_NOMINAL:P_J_NOMINAL + 9], zero, zero
 
 
 @njit(cache=True)

@@ -6,8 +6,8 @@ of ``result.npz``, the status, the metrics, the scenario's own summary.json
 entries and how to plot it. ``sim.app.run.execute`` writes every flight into the
 same run folder.
 
-- :class:`StateFeedbackFlight`: the UAM of the config in the closed loop of
-  ``sim.core.simulator`` (every scenario of Chs. 4-5);
+- :class:`StateFeedbackFlight`: the UAM of the config in the batch engine with
+  K = 1 (``sim.plants.uam``, stepped by ``sim.core.loop``; every scenario of Chs. 4-5);
 - :class:`IbvsFlight`: the bare IBVS vehicle of Table 3.2 in the image-based loop
   of ``sim.vision.closed_loop`` (the scenarios of Ch. 3).
 """
@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.app.batch import record_bytes
 from sim.core.interrupt import STOP
 from sim.core.status import RunStatus
 from sim.io.metrics import ibvs_metrics, tracking_metrics
@@ -72,13 +73,15 @@ class Flight:
 
 
 class StateFeedbackFlight:
-    """A UAM under a state-feedback controller (``sim.scenarios.build``, ``Simulator``)."""
+    """A UAM under a state-feedback controller (``sim.scenarios.build``, the engine)."""
 
     def __init__(self, cfg: RunConfig):
         self.cfg = cfg
         self.setup = build(cfg)  # all validation happens here, before any output
         self.uam = self.setup.uam
-        n_samples, need = self.setup.simulator.recording_size(cfg["duration"])
+        timing = self.setup.timing
+        n_samples = timing.n_out
+        need = record_bytes([self.setup.case], timing, truth=True)
         check_recording_memory(
             cfg["duration"], cfg["output_rate"], n_samples, need, rate_option="output_rate"
         )
@@ -97,14 +100,14 @@ class StateFeedbackFlight:
         if view is not None and hasattr(view, "url"):
             print(f"live view: {view.url}", flush=True)
         try:
-            result = setup.simulator.run(
-                setup.q0, setup.v0, cfg["duration"], progress=bar, live=view
-            )
+            result = setup.run(progress=bar, live=view)
         finally:
             bar.close()
             if view is not None and hasattr(view, "close"):
                 view.close()
         arrays = result.arrays
+        if result.status == RunStatus.DIVERGED:
+            arrays = _finite_prefix(arrays)
         return Flight(
             uam=setup.uam,
             arrays=arrays,
@@ -209,6 +212,17 @@ def _size(n_bytes: float) -> str:
             return f"{n_bytes:.3g} {unit}"
         n_bytes /= 1024
     return f"{n_bytes:.3g} PiB"
+
+
+def _finite_prefix(arrays: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The samples before the state turned non-finite (a diverged run's last sample can
+    hold NaN: its metrics and plots would be NaN too). The reason keeps the time."""
+    q = arrays["q"]
+    bad = ~np.all(np.isfinite(q.reshape(q.shape[0], -1)), axis=1)
+    if not bad.any():
+        return arrays
+    n = int(np.argmax(bad))
+    return {k: (v[:n] if v.ndim and v.shape[0] == q.shape[0] else v) for k, v in arrays.items()}
 
 
 def flight_for(cfg: RunConfig) -> StateFeedbackFlight | IbvsFlight:

@@ -18,7 +18,8 @@ from controllers import make_controller
 from controllers.absc import ABSC
 from controllers.absc_modified import ABSCModified
 from controllers.akbsc import AKBSC
-from controllers.backstepping_common import FULL_SIMULATOR_GAINS, inertia_box, project_interval
+from controllers.backstepping_common import FULL_SIMULATOR_GAINS, inertia_box
+from controllers.bounds import project_interval
 from controllers.dobsc import DOBSC
 from controllers.regressors import Jv_from_J
 from uam_pin.frames import R_from_euler_zyx
@@ -187,7 +188,7 @@ def test_akbsc_truth_lowpass_breaks_the_so101_cancellation_loop():
             {"arm_reference": "moving", "gains": {"gamma4": 50.0, "truth_lowpass_s": T}},
         )
         setup = build(cfg)
-        res = setup.simulator.run(setup.q0, setup.v0, cfg["duration"])
+        res = setup.run()
         assert res.status == "completed"
         peaks[T] = float(np.abs(res.arrays["tau_cmd_frd"][:, :2]).max())
     assert peaks[0.0] > 4.0, peaks

@@ -55,7 +55,8 @@ def test_a_state_that_turns_non_finite_ends_diverged_with_a_valid_folder(tmp_pat
     assert rc == 1
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "diverged"
-    assert "non-finite state" in summary["reason"] and "dt = 0.5 s" in summary["reason"]
+    assert "non-finite state" in summary["reason"]
+    assert summary["metrics"]["rms_position_error_m"] is not None  # not NaN
     assert "outputs_pending" not in summary and (out / "plots" / "pose.png").is_file()
     with np.load(out / "result.npz") as npz:
         assert np.all(np.isfinite(npz["q"])) and npz["t"][-1] > 0
