@@ -25,6 +25,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import sys
 import warnings
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -33,6 +34,7 @@ from pathlib import Path
 from sim.app.flights import Flight, flight_for
 from sim.app.signals import stop_on_signals
 from sim.core.status import RunStatus
+from sim.io.metrics import quality_warnings
 from sim.io.run_folder import (
     SCHEMA_VERSION,
     file_hashes,
@@ -172,7 +174,7 @@ def execute(
     with stop_on_signals() as stop:
         slot = open_run_slot(out_dir or default_out_dir(cfg), force=force)
         try:
-            flight = _write_run(cfg, slot.work, flight_plan, notes, plots, replay, progress,
+            flight = _write_run(cfg, slot, flight_plan, notes, plots, replay, progress,
                                 live, stop)  # fmt: skip
         except BaseException:
             slot.abandon()  # an old run in that folder stays as it was
@@ -184,19 +186,30 @@ def execute(
     )
 
 
-def _write_run(cfg, out_dir, flight_plan, notes, plots, replay, progress, live, stop) -> Flight:
-    """Fly and write the run folder ``out_dir`` in the order of the module docstring."""
+def _write_run(cfg, slot, flight_plan, notes, plots, replay, progress, live, stop) -> Flight:
+    """Fly and write the run folder ``slot.work`` in the order of the module docstring."""
+    out_dir = slot.work
     config_toml = cfg.to_toml()
     write_atomic(out_dir / "config.toml", config_toml)
     flight = flight_plan.fly(progress=progress, live=live)
     write_npz(out_dir / "result.npz", flight.arrays)
     summary = _summary(cfg, config_toml, flight)
-    summary["warnings"] = notes
+    summary["warnings"] = list(notes)
+    if flight.status == RunStatus.COMPLETED:
+        poor = quality_warnings(flight.metrics, flight.arrays, flight.uam.arm_joint_names)
+        if poor:
+            warnings.warn(
+                "the run completed, but " + "; ".join(poor), UamWarning, stacklevel=3
+            )
+        summary["warnings"] += poor
     pending = [name for name, asked in (("plots", plots), ("replay", replay)) if asked]
     if len(flight.arrays["t"]) < 2:
         pending = []  # nothing to draw
     if pending:
         write_summary(out_dir / "summary.json", {**summary, "outputs_pending": pending})
+        if progress:
+            what = " and ".join({"plots": "plots/", "replay": "replay.html"}[p] for p in pending)
+            print(f"writing {what} into {slot.final} ...", file=sys.stderr, flush=True)
     left = _write_outputs(flight, out_dir, pending, summary, stop)
     if left:
         summary["outputs_pending"] = left

@@ -6,7 +6,7 @@ import numpy as np
 
 from uam_pin.rotations import wrap_angles
 
-__all__ = ["tracking_metrics", "ibvs_metrics"]
+__all__ = ["tracking_metrics", "ibvs_metrics", "quality_warnings"]
 
 
 def tracking_metrics(arrays: dict, settle_time: float, wall_time_s: float) -> dict:
@@ -28,7 +28,13 @@ def tracking_metrics(arrays: dict, settle_time: float, wall_time_s: float) -> di
     e_yaw = wrap_angles(arrays["eta"][:, 2] - arrays["psi_ref"])
     after = t >= settle_time
     dt = np.diff(t, prepend=t[0])
+    e_arm = _arm_error(arrays)
+    end = _end_window(t, settle_time)
     return {
+        "yaw_error_at_end_rad": float(np.max(np.abs(e_yaw[end]))) if end.any() else float("nan"),
+        "arm_error_at_end_rad": float(np.max(e_arm[end]))
+        if end.any() and e_arm.size
+        else float("nan"),
         "rms_position_error_m": float(np.sqrt(np.mean(e**2))),
         "max_position_error_m": float(np.max(e)),
         "max_position_error_after_settle_m": float(np.max(e[after]))
@@ -42,6 +48,65 @@ def tracking_metrics(arrays: dict, settle_time: float, wall_time_s: float) -> di
         "real_time_factor": float(t[-1] / wall_time_s) if wall_time_s > 0 else float("nan"),
         "simulated_time_s": float(t[-1]),
     }
+
+
+def _end_window(t: np.ndarray, settle_time: float) -> np.ndarray:
+    """The samples of the run's last second, if it is after ``settle_time`` (empty if
+    the run ends before it). What is still off there did not settle; a transient after
+    a reference step earlier in the run (pick-and-place turns by pi/2 at 80 s) does not
+    count."""
+    return t >= max(settle_time, float(t[-1]) - 1.0)
+
+
+def _arm_error(arrays: dict) -> np.ndarray:
+    """(n,) largest |alpha - alpha_ref| over the joints per sample [rad]; empty without an arm."""
+    alpha, ref = arrays.get("alpha"), arrays.get("alpha_ref")
+    if alpha is None or ref is None or alpha.ndim != 2 or alpha.shape[1] == 0:
+        return np.zeros(0)
+    return np.max(np.abs(alpha - ref), axis=1)
+
+
+#: A completed run is flagged (summary.json ``warnings``) when the rotors saturate in
+#: more than this share of the samples,
+SATURATION_WARNING = 0.2
+#: when the yaw error in the run's last second (``_end_window``) exceeds this [rad],
+YAW_WARNING_RAD = 0.1
+#: or when an arm joint is further than this from its reference there [rad].
+ARM_WARNING_RAD = 0.1
+
+
+def quality_warnings(metrics: dict, arrays: dict, joint_names=()) -> list[str]:
+    """What makes a completed state-feedback run poor, one line each (empty if none).
+
+    Args:
+        metrics: :func:`tracking_metrics` of the run.
+        arrays: its arrays (for the worst arm joint's name).
+        joint_names: the arm's joint names.
+    """
+    notes = []
+    sat = metrics.get("saturation_fraction")
+    if sat is not None and sat > SATURATION_WARNING:
+        notes.append(
+            f"the rotors saturated in {100 * sat:.0f} % of the samples (more than "
+            f"{100 * SATURATION_WARNING:.0f} %): the controller asks for more than they give"
+        )
+    yaw = metrics.get("yaw_error_at_end_rad")
+    if yaw is not None and yaw > YAW_WARNING_RAD:
+        notes.append(
+            f"the yaw error did not settle: still up to {yaw:.3g} rad in the last second "
+            f"(more than {YAW_WARNING_RAD:g} rad)"
+        )
+    arm = metrics.get("arm_error_at_end_rad")
+    if arm is not None and arm > ARM_WARNING_RAD:
+        end = _end_window(arrays["t"], metrics.get("settle_time_s", 0.0))
+        err = np.abs(arrays["alpha"] - arrays["alpha_ref"])[end]
+        j = int(np.argmax(np.max(err, axis=0)))
+        name = joint_names[j] if j < len(joint_names) else f"joint {j}"
+        notes.append(
+            f"the arm is far off its reference: {name} still up to {arm:.3g} rad in the last "
+            f"second (more than {ARM_WARNING_RAD:g} rad)"
+        )
+    return notes
 
 
 def ibvs_metrics(result: dict, t_settle: float = 10.0) -> dict:
