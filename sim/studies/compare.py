@@ -66,6 +66,7 @@ import math
 import os
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -85,7 +86,7 @@ from sim.scenarios.build import build
 from sim.scenarios.config import RunConfig
 from sim.scenarios.registry import scenario_config
 from sim.studies.status import CaseStatus
-from uam_pin.errors import ConfigError, UamError
+from uam_pin.errors import ConfigError, UamError, UamWarning
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -221,7 +222,9 @@ def _run_case(cfg_data: dict, out_dir: str, plots: bool, replay: bool) -> dict:
 def _run_case_inner(cfg_data: dict, out_dir: str, plots: bool, replay: bool, started) -> dict:
     try:
         cfg = RunConfig.from_dict(cfg_data, "compare")
-        outcome = execute(cfg, Path(out_dir), plots=plots, replay=replay, progress=False)
+        with warnings.catch_warnings():  # they stay in each run's summary.json
+            warnings.simplefilter("ignore", UamWarning)
+            outcome = execute(cfg, Path(out_dir), plots=plots, replay=replay, progress=False)
     except KeyboardInterrupt:
         return {"status": RunStatus.INTERRUPTED, "reason": "interrupted before the run started",
                 "out_dir": None, "metrics": {}, "wall_time_s": time.perf_counter() - started}

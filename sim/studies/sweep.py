@@ -76,6 +76,7 @@ import threading
 import time
 import tomllib
 import traceback
+import warnings
 import zlib
 from collections.abc import Iterator
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -93,7 +94,7 @@ from sim.scenarios.config import DEFAULTS, RunConfig
 from sim.scenarios.registry import SCENARIOS, scenario_config
 from sim.studies.status import ERROR_STATUSES, CaseStatus
 from sim.studies.sweep_report import write_outputs
-from uam_pin.errors import SweepSpecError, UamError
+from uam_pin.errors import SweepSpecError, UamError, UamWarning
 
 __all__ = [
     "SweepSpec",
@@ -568,8 +569,11 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
         else:
             tmp = tempfile.TemporaryDirectory(prefix="uam-case-")
             out = Path(tmp.name)
-        # force: the case folder is the sweep's own (a retried error case holds case.json)
-        outcome = execute(cfg, out, plots=False, replay=False, progress=False, force=True)
+        # force: the case folder is the sweep's own (a retried error case holds case.json);
+        # a case's warnings stay in its summary.json, not one stderr line per case
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UamWarning)
+            outcome = execute(cfg, out, plots=False, replay=False, progress=False, force=True)
         record.update(
             status=outcome.status, reason=outcome.reason, metrics=_clean_metrics(outcome.metrics)
         )
