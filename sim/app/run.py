@@ -26,6 +26,7 @@ import hashlib
 import json
 import os
 import sys
+import threading
 import warnings
 from dataclasses import dataclass
 from datetime import UTC, datetime
@@ -35,6 +36,7 @@ from sim.app.flights import Flight, flight_for
 from sim.app.signals import stop_on_signals
 from sim.core.status import RunStatus
 from sim.io.metrics import quality_warnings
+from sim.io.plots import pyplot
 from sim.io.run_folder import (
     SCHEMA_VERSION,
     file_hashes,
@@ -47,6 +49,7 @@ from sim.io.run_folder import (
 from sim.scenarios.config import RunConfig, load_config_file
 from sim.scenarios.registry import scenario_config
 from sim.viz.replay import write_replay_html
+from sim.viz.scene import visualizer_class
 from uam_pin.arms import KNOWN_ARMS, KNOWN_VEHICLES
 from uam_pin.errors import ConfigError, UamWarning
 
@@ -191,6 +194,7 @@ def _write_run(cfg, slot, flight_plan, notes, plots, replay, progress, live, sto
     out_dir = slot.work
     config_toml = cfg.to_toml()
     write_atomic(out_dir / "config.toml", config_toml)
+    _prewarm(plots, replay)
     flight = flight_plan.fly(progress=progress, live=live)
     write_npz(out_dir / "result.npz", flight.arrays)
     summary = _summary(cfg, config_toml, flight)
@@ -239,6 +243,25 @@ def _summary(cfg: RunConfig, config_toml: str, flight: Flight) -> dict:
     }
     summary.update(flight.summary)
     return summary
+
+
+def _prewarm(plots: bool, replay: bool) -> None:
+    """Import matplotlib and the meshcat viewer in a background thread while the flight
+    runs, so that writing the outputs does not start with ~1.5 s of imports (the writers
+    import them again, at no cost, and report any failure)."""
+    if not (plots or replay):
+        return
+
+    def load() -> None:
+        try:
+            if plots:
+                pyplot()
+            if replay:
+                visualizer_class()
+        except Exception:  # noqa: BLE001, S110 - the writers will say what is wrong
+            pass
+
+    threading.Thread(target=load, name="uam-prewarm", daemon=True).start()
 
 
 def _sources(uam) -> dict:

@@ -36,7 +36,11 @@ def save_figure(fig, path: Path, dpi: int = 110) -> Path:
     """Write ``fig`` as a PNG at ``path`` atomically (``write_atomic``), then close it."""
     path = Path(path)
     try:
-        write_atomic(path, lambda fh: fig.savefig(fh, format="png", dpi=dpi))
+        # zlib level 1: as small within 10 %, and the encoding no longer a cost
+        write_atomic(
+            path,
+            lambda fh: fig.savefig(fh, format="png", dpi=dpi, pil_kwargs={"compress_level": 1}),
+        )
     finally:
         pyplot().close(fig)
     return path
@@ -164,7 +168,10 @@ def make_plots(arrays: dict, out_dir: Path, title: str) -> list[Path]:
     written = []
     for name, draw in figures.items():
         fig = draw(plt, arrays, title)
-        fig.tight_layout()
+        # fixed margins, not tight_layout(): it draws each figure once more to measure
+        # its text, about 1 s of the 2 s that the six figures of a 90 s run took
+        if name != "path_3d":
+            fig.subplots_adjust(left=0.12, right=0.97, bottom=0.07, top=0.94, hspace=0.15)
         written.append(save_figure(fig, out_dir / f"{name}.png"))
     return written
 

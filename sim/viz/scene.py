@@ -24,6 +24,8 @@ from __future__ import annotations
 import functools
 import math
 import re
+import sys
+import types
 import warnings
 
 import coal
@@ -162,10 +164,10 @@ def visualizer_class() -> type:
       loaded (through coal) are simplified to ``MAX_TRIANGLES_PER_MESH`` and sent as
       a float32/uint32 ``TriangularMeshGeometry``; the URDF material colour is kept.
 
-    The class is made on first use: ``pinocchio.visualize`` imports meshcat, viser and
-    trimesh (about 0.4 s), which a run without a replay or a live view never pays.
+    The class is made on first use (:func:`_meshcat_visualizer`), which a run without a
+    replay or a live view never pays.
     """
-    from pinocchio.visualize import MeshcatVisualizer
+    MeshcatVisualizer = _meshcat_visualizer()  # noqa: N806 - a class
 
     class UamMeshcatVisualizer(MeshcatVisualizer):
         getViewerNodeName = _node_name  # noqa: N815 - pinocchio's hook names
@@ -178,6 +180,35 @@ def visualizer_class() -> type:
                 super().loadViewerGeometryObject(geometry_object, geometry_type, color)
 
     return UamMeshcatVisualizer
+
+
+def _meshcat_visualizer() -> type:
+    """``pinocchio.visualize.MeshcatVisualizer``, without importing the viser viewer.
+
+    The package's ``__init__`` imports every viewer; viser's imports trimesh and with
+    it scipy.spatial (about 1 s, half of what writing a 90 s replay took), for a viewer
+    this project never uses. While the package is first imported, that one module is
+    a stub; it is removed afterwards, so an explicit ``import
+    pinocchio.visualize.viser_visualizer`` later still gets the real one (only the
+    package attribute ``ViserVisualizer`` is missing).
+    """
+    name = "pinocchio.visualize.viser_visualizer"
+    if "pinocchio.visualize" in sys.modules or name in sys.modules:
+        from pinocchio.visualize import MeshcatVisualizer
+
+        return MeshcatVisualizer
+    stub = types.ModuleType(name)
+    stub.ViserVisualizer = None
+    sys.modules[name] = stub
+    try:
+        from pinocchio.visualize import MeshcatVisualizer
+    finally:
+        del sys.modules[name]
+        package = sys.modules.get("pinocchio.visualize")
+        for attr in ("viser_visualizer", "ViserVisualizer"):
+            if package is not None and attr in vars(package):
+                delattr(package, attr)
+    return MeshcatVisualizer
 
 
 def _node_name(viz, geometry_object, geometry_type) -> str:
