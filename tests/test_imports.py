@@ -24,6 +24,10 @@ PACKAGES = ("uam_pin", "controllers", "sim")
 LAZY_OK = ("matplotlib", "meshcat", "pinocchio.visualize", "tornado", "zmq", "umsgpack",
            "tqdm", "distributed", "dask", "selenium", "scipy.optimize")
 
+#: Imports inside a function by design: (file, module). The ``uam`` entry point imports
+#: the command line inside ``main`` so that a Ctrl-C during those imports is one line.
+LAZY_BY_DESIGN = {("sim/cli/__init__.py", "sim.cli.uam")}
+
 #: Known exceptions in files this change could not edit (uam_pin/model.py imports the
 #: vector check of uam_pin/frames.py); each is a (module, name) to remove when fixed.
 PRIVATE_IMPORTS_TO_FIX = {("uam_pin.frames", "_as_vector")}
@@ -120,6 +124,8 @@ def test_sim_imports_inside_functions_only_heavy_optional_dependencies():
                 else:
                     continue
                 for name in names:
+                    if (str(path.relative_to(ROOT)), name) in LAZY_BY_DESIGN:
+                        continue
                     if not any(name == ok or name.startswith(ok + ".") for ok in LAZY_OK):
                         bad.append(f"{path.relative_to(ROOT)}:{node.lineno}: {name}")
     assert bad == [], "move these imports to the top of their module:\n" + "\n".join(bad)

@@ -9,8 +9,10 @@ from pathlib import Path
 
 from controllers import CONTROLLERS
 from sim.app.run import execute, resolve_config
+from sim.core.disturbances import DISTURBANCE_HELP
 from sim.core.status import RunStatus
 from sim.io.run_folder import load_run
+from sim.scenarios.keys import config_keys, format_keys
 from sim.scenarios.registry import scenario_lines
 from sim.viz.live import LiveView
 from uam_pin.errors import ConfigError
@@ -50,9 +52,14 @@ def _register_run(sub) -> None:
     )
     p.add_argument(
         "--arm",
-        help="arm: thesis, flying_arm_2, so100, so101, z1, none, or a URDF path (default: thesis)",
+        help="arm: thesis, flying_arm_2, so100, so101, z1 (on --vehicle hexarotor), none, or "
+        "a URDF path (default: thesis)",
     )
-    p.add_argument("--vehicle", help="vehicle: thesis, ibvs or a URDF path (default: thesis)")
+    p.add_argument(
+        "--vehicle",
+        help="vehicle: thesis, ibvs, hexarotor (heavy lift, for z1) or a URDF path with its "
+        "rotor .toml (default: thesis)",
+    )
     p.add_argument("--duration", type=float, help="simulated time [s] (default: the scenario's)")
     p.add_argument("--dt", type=float, help="physics step [s] (default: 0.001)")
     p.add_argument("--control-dt", type=float, help="controller period [s] (default: 0.001)")
@@ -62,7 +69,11 @@ def _register_run(sub) -> None:
         help="controller execution (default: sampled, zero-order hold)",
     )
     p.add_argument("--integrator", choices=("rk4", "euler"), help="default: rk4")
-    p.add_argument("--disturbance", help="none, ch4, ch5, eq4.29, eq4.30, eq4.29+4.30")
+    p.add_argument(
+        "--disturbance",
+        help="; ".join(f"{name}: {what}" for name, what in DISTURBANCE_HELP.items())
+        + " (default: the scenario's)",
+    )
     p.add_argument("--seed", type=int, help="random seed (default: 0)")
     p.add_argument("--out", help="run folder (default: runs/<scenario>-<controller>-<arm>-<time>)")
     p.add_argument(
@@ -98,6 +109,12 @@ def _register_run(sub) -> None:
         "(e.g. --set ibvs.noise='\"none\"' --set gains.k_x=20 --set initial.p_ned=[0,0,-2])",
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--list-keys",
+        action="store_true",
+        help="list every --set key of this scenario and controller with its type, default "
+        "and unit, and exit",
+    )
     p.set_defaults(func=_cmd_run)
 
 
@@ -163,6 +180,9 @@ def _cmd_run(args) -> int:
     if args.dt is not None and args.control_dt is None and args.config is None:
         overrides["control_dt"] = max(args.dt, 0.001)
     cfg = resolve_config(args.scenario, overrides, args.config, _parse_sets(args.set))
+    if args.list_keys:
+        print(format_keys(config_keys(cfg)))
+        return 0
     live = None
     if args.live or args.live_fast:
 

@@ -23,12 +23,14 @@ def _add_uam_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--vehicle",
         default="thesis",
-        help="vehicle: 'thesis' (Table 4.1), 'ibvs' (Table 3.2) or a URDF path (default: thesis)",
+        help="vehicle: 'thesis' (Table 4.1), 'ibvs' (Table 3.2), 'hexarotor' (heavy lift, "
+        "for z1) or a URDF path (default: thesis)",
     )
     p.add_argument(
         "--arm",
         default=None,
-        help="arm: thesis, flying_arm_2, so100, so101, z1, none, or a URDF path "
+        help="arm: thesis, flying_arm_2, so100, so101, z1 (on --vehicle hexarotor), none, or "
+        "a URDF path "
         "(default: the scenario's arm, the thesis 2-DOF arm)",
     )
     p.add_argument(

@@ -41,6 +41,7 @@ __all__ = [
     "CH4_CONSTANT",
     "CH5_CONSTANT",
     "DISTURBANCE_KINDS",
+    "DISTURBANCE_HELP",
     "disturbance_for",
 ]
 
@@ -50,6 +51,16 @@ CH4_CONSTANT = 0.2
 CH5_CONSTANT = 0.3
 #: Names accepted by :func:`disturbance_for`.
 DISTURBANCE_KINDS = ("none", "ch4", "ch5", "eq4.29", "eq4.29+4.30", "eq4.30")
+#: What each name means (``uam run --help``).
+DISTURBANCE_HELP = {
+    "none": "no disturbance",
+    "ch4": f"constant {CH4_CONSTANT} N force and {CH4_CONSTANT} N m torque on every axis "
+    "(Sec. 4.4)",
+    "ch5": f"constant {CH5_CONSTANT} N and {CH5_CONSTANT} N m on every axis (Sec. 5.5)",
+    "eq4.29": "triangular acceleration disturbance d_f(t) of eq. 4.29, constant mass",
+    "eq4.30": "vehicle mass varying as 1 + 0.5 sin(2 pi t / 6) of eq. 4.30, no force",
+    "eq4.29+4.30": "both, as in Fig. 4.4",
+}
 
 
 def triangular_d_f(t: float) -> np.ndarray:
