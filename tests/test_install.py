@@ -28,8 +28,8 @@ What a fresh venv can and cannot see:
 
 Building needs setuptools >= 77 from the package index (pip's build isolation),
 as ``make`` does. CI cost, measured on the project's 2-core machine under load:
-about 70 s for the three tests together (two builds of ~5 s, two cold numba
-compilations of the hover kernels, one Dask scheduler and worker).
+about 80 s for the tests of this file together (two builds of ~5 s, two cold numba
+compilations of the engine's kernels, ~25 s each, one Dask scheduler and worker).
 """
 
 from __future__ import annotations
@@ -144,8 +144,9 @@ def _where(python: Path, cwd: Path, env: dict) -> dict:
     return json.loads(_run([python, "-c", _WHERE], cwd, env).stdout)
 
 
-def _check_runs(python: Path, work: Path, env: dict) -> None:
-    """`uam model`, a 1 s `uam run hover` and the README's API example, from ``work``."""
+def _check_runs(python: Path, work: Path, env: dict) -> dict:
+    """`uam model`, a 1 s `uam run hover` and the README's API example, from ``work``;
+    returns the hover's summary."""
     uam = python.parent / "uam"
     model = _run([uam, "model"], work, env).stdout
     assert "thesis" in model and "arm_joint2" in model, model
@@ -159,6 +160,7 @@ def _check_runs(python: Path, work: Path, env: dict) -> None:
     example = work / "api_example.py"
     example.write_text(_readme_api_example() + "\nprint('api ok', uam.n_arm, M.shape)\n")
     assert "api ok" in _run([python, example], work, env).stdout
+    return summary
 
 
 @pytest.fixture(scope="module")
@@ -166,6 +168,11 @@ def wheel_venv(tmp_path_factory):
     """(python, work dir, env, wheel build log) of a fresh venv holding the built wheel."""
     tmp = tmp_path_factory.mktemp("wheel")
     env = _env(tmp)
+    # the venv sits inside a git repository of its own: a run must not record its commit
+    git = ["git", "-c", "user.name=t", "-c", "user.email=t@t", "-c", "init.defaultBranch=x"]
+    subprocess.run([*git, "init", "-q", str(tmp)], check=True)
+    subprocess.run([*git, "-C", str(tmp), "commit", "-q", "--allow-empty", "-m", "x"],
+                   check=True)  # fmt: skip
     src = _copy_source(tmp / "src")
     log = _pip("wheel", "--no-deps", "-v", "-w", tmp / "dist", src, env=env, cwd=tmp)
     (wheel,) = (tmp / "dist").glob("uam_pin-*.whl")
@@ -195,7 +202,9 @@ def test_wheel_installs_and_runs_outside_the_tree(wheel_venv):
     assert Path(where["dist"]).is_relative_to(purelib)
     assert where["editable_finders"] == []
     assert where["suppliers"] == [str(purelib)]
-    _check_runs(python, work, env)
+    summary = _check_runs(python, work, env)
+    assert summary["manifest"]["git_commit"] is None  # not the enclosing repository's
+    assert summary["manifest"]["versions"]["uam-pin"] == "0.1.0"
 
 
 def test_editable_install_runs_outside_the_tree(tmp_path):
@@ -314,3 +323,12 @@ def test_dask_sweep_on_workers_that_have_only_the_wheel(wheel_venv):
         if worker is not None:
             _stop(worker)
         _stop(scheduler)
+
+
+@pytest.mark.skipif(not (ROOT / ".git").exists(), reason="not a git checkout")
+def test_a_run_from_the_checkout_records_its_commit():
+    from sim.io.run_folder import manifest
+
+    head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True,
+                          text=True, check=True).stdout.strip()  # fmt: skip
+    assert manifest("", "", 0)["git_commit"] == head
