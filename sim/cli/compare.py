@@ -69,6 +69,8 @@ def _cmd_compare(args) -> int:
         log=None if args.quiet else _flushed_print,
     )
     print(summary_lines(cmp))
+    if cmp.signum:
+        return 128 + cmp.signum  # 130 after SIGINT, 143 after SIGTERM
     return 0 if any(c.status == RunStatus.COMPLETED for c in cmp.cases) else 1
 
 

@@ -64,20 +64,21 @@ import csv
 import io
 import math
 import os
+import signal
 import time
 import traceback
 import warnings
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
 from controllers import CONTROLLERS, controller_class
 from sim.app.run import execute, resolve_config
+from sim.app.signals import stop_on_signals
 from sim.core.disturbances import DISTURBANCE_KINDS
 from sim.core.status import RunStatus
 from sim.io.plots import pyplot, save_figure
@@ -86,6 +87,7 @@ from sim.scenarios.build import build
 from sim.scenarios.config import RunConfig
 from sim.scenarios.registry import scenario_config
 from sim.studies.status import CaseStatus
+from sim.studies.workers import STOP_GRACE_S, local_pool, signal_workers
 from uam_pin.errors import ConfigError, UamError, UamWarning
 
 __all__ = [
@@ -164,6 +166,8 @@ class Comparison:
     duration: float
     cases: list[CaseResult]
     files: list[Path]
+    #: the signal that stopped it (SIGINT 2, SIGTERM 15), 0 if none.
+    signum: int = 0
 
 
 def _split_names(controllers: str | Sequence[str] | None) -> list[str]:
@@ -314,11 +318,10 @@ def run_comparison(
     )
     for r in cases.values():
         say(f"  {r.controller}: {r.status} ({r.reason})")
-    if runnable:
-        _run_all(runnable, out, jobs, plots, replay, cases, say)
+    signum = _run_all(runnable, out, jobs, plots, replay, cases, say) if runnable else 0
     ordered = [cases[n] for n in names]
     dur = float(runnable[0]["duration"]) if runnable else float(duration or float("nan"))
-    comparison = Comparison(out, scenario, disturbance, dur, ordered, [])
+    comparison = Comparison(out, scenario, disturbance, dur, ordered, [], signum=signum)
     write_atomic(out / "comparison.csv", _csv_text(ordered))
     comparison.files.append(out / "comparison.csv")
     plot_error = ""
@@ -336,8 +339,12 @@ def run_comparison(
 def _run_all(runnable, out: Path, jobs: int, plots: bool, replay: bool, cases: dict, say):
     """Run the cases in ``jobs`` spawned processes; fill ``cases`` as they finish.
 
-    On Ctrl-C (which the workers receive too: their runs end as "interrupted" with
-    valid folders) the running cases are collected and the others never start.
+    On SIGINT or SIGTERM (``sim.app.signals``) the running cases are asked to stop
+    (their runs end "interrupted" with valid folders) and collected, and the others
+    never start; the workers end with the driver (``sim.studies.workers``).
+
+    Returns:
+        The signal that stopped the comparison, 0 if none.
     """
     total = len(runnable)
     finished: list[str] = []
@@ -367,27 +374,35 @@ def _run_all(runnable, out: Path, jobs: int, plots: bool, replay: bool, cases: d
         futures[fut] = cfg["controller"]
         return fut
 
-    with ProcessPoolExecutor(max_workers=jobs, mp_context=get_context("spawn")) as pool:
+    with stop_on_signals() as stop:
+        pool, pids = local_pool(jobs, method="spawn")
         running: set = set()
         try:
-            while queue or running:
+            while (queue or running) and not stop:
                 while queue and len(running) < jobs:
                     running.add(submit(pool))
-                done, running = wait(running, return_when=FIRST_COMPLETED)
+                done, running = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
                 for fut in done:
                     record(fut, futures[fut])
-        except KeyboardInterrupt:
-            say("  interrupted: collecting the running cases; the others are not started")
-            queue.clear()
-            for fut, name in futures.items():
-                if name not in cases and not fut.cancel():
-                    record(fut, name)
+            if stop:
+                say("  interrupted: collecting the running cases; the others are not started")
+                queue.clear()
+                signal_workers(pids, signal.SIGINT)  # their runs end "interrupted"
+                done, late = wait(running, timeout=STOP_GRACE_S)
+                for fut in done:
+                    record(fut, futures[fut])
+                if late:
+                    signal_workers(pids, signal.SIGTERM)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        signum = stop.signum
     for cfg in runnable:
         name = cfg["controller"]
         if name not in cases:
             cases[name] = CaseResult(
                 name, RunStatus.INTERRUPTED, "the comparison was interrupted"
             )
+    return signum
 
 
 def _fmt(value) -> str:

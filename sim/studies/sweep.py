@@ -65,21 +65,19 @@ import hashlib
 import itertools
 import json
 import math
-import multiprocessing as mp
 import os
 import re
 import signal
 import socket
 import sys
 import tempfile
-import threading
 import time
 import tomllib
 import traceback
 import warnings
 import zlib
 from collections.abc import Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -94,6 +92,7 @@ from sim.scenarios.config import DEFAULTS, RunConfig
 from sim.scenarios.registry import SCENARIOS, scenario_config
 from sim.studies.status import ERROR_STATUSES, CaseStatus
 from sim.studies.sweep_report import write_outputs
+from sim.studies.workers import STOP_GRACE_S, local_pool, signal_workers
 from uam_pin.errors import SweepSpecError, UamError, UamWarning
 
 __all__ = [
@@ -637,53 +636,10 @@ def _save_record(out_dir: Path, record: dict) -> None:
 
 
 def _local_executor(workers: int):
-    """(pool, queue of worker pids): forkserver workers that end with the driver."""
-    method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
-    ctx = mp.get_context(method)
-    if method == "forkserver":
-        # Workers fork from a server that imported the simulator once (~2.5 s saved each).
-        ctx.set_forkserver_preload(
-            ["sim.studies.sweep", "sim.app.run", "sim.scenarios.build", "controllers"]
-        )
-    pids = ctx.SimpleQueue()
-    pool = ProcessPoolExecutor(
-        max_workers=workers,
-        mp_context=ctx,
-        initializer=_worker_start,
-        initargs=(pids, os.getpid()),
+    """(pool, worker pids) of the local forkserver workers (``sim.studies.workers``)."""
+    return local_pool(
+        workers, ["sim.studies.sweep", "sim.app.run", "sim.scenarios.build", "controllers"]
     )
-    return pool, pids
-
-
-def _worker_start(pids, driver_pid: int) -> None:
-    """Initializer of a local worker: report its pid, end with the driver.
-
-    An idle worker ignores SIGINT (a terminal's Ctrl-C reaches the whole process
-    group; the driver decides what stops), while a running case handles it as any
-    run does (``sim.app.signals``: the case ends ``interrupted``). A thread watches
-    the driver and sends this worker SIGTERM once the driver is gone (killed by
-    SIGKILL, say), so no worker outlives it.
-    """
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    pids.put(os.getpid())
-    threading.Thread(target=_watch_driver, args=(driver_pid,), daemon=True).start()
-
-
-def _watch_driver(driver_pid: int, period_s: float = 1.0, grace_s: float = 5.0) -> None:
-    """Once the driver is gone: SIGTERM to this worker (a running case ends
-    ``interrupted``, an idle worker ends), then, if it is still there after ``grace_s``
-    (a worker that finished its case waits on a queue nobody writes to), exit."""
-    while True:
-        time.sleep(period_s)
-        try:
-            os.kill(driver_pid, 0)
-        except ProcessLookupError:
-            break
-        except PermissionError:
-            pass  # alive, another user's (a reused pid would be too: harmless)
-    os.kill(os.getpid(), signal.SIGTERM)
-    time.sleep(grace_s)
-    os._exit(128 + signal.SIGTERM)
 
 
 def run_sweep(
@@ -818,8 +774,6 @@ def _lost(case: Case, exc: BaseException) -> dict:
     return record
 
 
-#: How long an interrupted sweep waits for its running cases to end [s].
-STOP_GRACE_S = 60.0
 #: How long ``uam sweep --scheduler`` waits for the scheduler to answer [s].
 SCHEDULER_TIMEOUT_S = 10.0
 
@@ -838,12 +792,12 @@ def _run_pool(todo: list[Case], cases_dir: str, keep_runs: bool, workers: int, d
                 _collect(fut, futures[fut], done)
         if pending:  # stopped: cancel the queue, stop the running cases, collect them
             running = {fut for fut in pending if not fut.cancel()}
-            _signal_workers(pids, signal.SIGINT)
+            signal_workers(pids, signal.SIGINT)
             finished, late = wait(running, timeout=STOP_GRACE_S)
             for fut in finished:
                 _collect(fut, futures[fut], done)
             if late:
-                _signal_workers(pids, signal.SIGTERM)
+                signal_workers(pids, signal.SIGTERM)
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 
@@ -856,20 +810,6 @@ def _collect(fut, case: Case, done) -> None:
         done(_lost(case, exc), persist=False)
         return
     done(rec, persist=rec["status"] != RunStatus.INTERRUPTED)
-
-
-def _signal_workers(pids, signum: int) -> None:
-    """Send ``signum`` to every worker that has reported its pid."""
-    known = []
-    while not pids.empty():
-        known.append(pids.get())
-    for pid in known:
-        try:
-            os.kill(pid, signum)
-        except ProcessLookupError:
-            pass
-    for pid in known:  # keep them for a second signal
-        pids.put(pid)
 
 
 def connect_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S):

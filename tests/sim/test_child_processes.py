@@ -235,3 +235,28 @@ def test_ctrl_c_while_the_plots_are_written_keeps_a_valid_summary(tmp_path):
     show = _uam("show", str(out))
     text, _ = show.communicate(timeout=60)
     assert "missing     " + ", ".join(summary["outputs_pending"]) in text
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
+def test_a_signalled_comparison_stops_its_workers_and_keeps_its_table(tmp_path, signum):
+    out = tmp_path / "cmp"
+    proc = _uam("compare", "hover", "--controllers", "geometric,dobsc,udbsc", "--duration",
+                "60", "--jobs", "2", "--out", str(out), "--no-plots", "--quiet")  # fmt: skip
+    kids: list[int] = []
+    try:
+        _wait_for(lambda: len(list(out.glob("*/config.toml"))) == 2, proc)
+        time.sleep(0.5)
+        kids = _descendants(proc.pid)
+        assert len(kids) >= 2
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=90)
+        assert proc.returncode == 128 + signum and "Traceback" not in err, err
+        assert _wait_gone(kids, 10.0) == []
+    finally:
+        if proc.poll() is None or _alive(kids):
+            _kill_all(proc, kids)
+    table = (out / "comparison.md").read_text()
+    assert table.count("interrupted") >= 3  # two stopped midway, one never started
+    for case in ("geometric", "dobsc"):
+        summary = json.loads((out / case / "summary.json").read_text())
+        assert summary["status"] == "interrupted"
