@@ -133,6 +133,8 @@ def arm_spec(arm: str | Path) -> ArmSpec:
         return _ARMS[key]()
     path = Path(key)
     if path.suffix.lower() == ".urdf" or path.exists():
+        if path.is_dir():
+            raise UnknownArmError(f"arm: {path} is a folder; give the arm's .urdf file")
         if not path.is_file():
             raise UnknownArmError(f"arm: URDF file {path} not found")
         return _file_arm(path.resolve())
@@ -149,7 +151,7 @@ def _file_arm(path: Path) -> ArmSpec:
 
     try:
         text = path.read_text()
-    except OSError as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise UrdfError(f"{path}: cannot read the arm URDF ({exc})") from exc
     _, com = zero_pose_com(text, str(path))
     if com[2] <= 0.0:

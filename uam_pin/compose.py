@@ -81,7 +81,7 @@ def read_urdf(path: Path, role: str) -> yourdfpy.Robot:
     path = Path(path)
     try:
         text = path.read_text()
-    except OSError as exc:
+    except (OSError, UnicodeDecodeError) as exc:
         raise UrdfError(f"{path}: cannot read the URDF ({exc})") from exc
     _validate(text, str(path), role)
     import yourdfpy

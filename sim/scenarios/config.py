@@ -19,7 +19,7 @@ from controllers.backstepping_common import FULL_SIMULATOR_GAINS
 from uam_pin.checks import positive, vector
 from uam_pin.errors import ConfigError
 
-__all__ = ["DEFAULTS", "RunConfig", "load_config_file"]
+__all__ = ["DEFAULTS", "RunConfig", "load_config_file", "read_toml_file"]
 
 #: Every key a run config may have, with its default.
 DEFAULTS: dict[str, Any] = {
@@ -193,11 +193,29 @@ def _tomlable(value):
 
 def load_config_file(path: str | Path) -> dict:
     """Read a TOML run config; errors name the file."""
+    return read_toml_file(path, "--config: file")
+
+
+def read_toml_file(path: str | Path, what: str, error: type[ConfigError] = ConfigError) -> dict:
+    """Read the TOML file ``path``: every failure is one ``error`` that names the file.
+
+    Args:
+        path: the file.
+        what: how a message names it, e.g. "--config: file" or "sweep spec".
+        error: the ConfigError subclass to raise.
+    """
     path = Path(path)
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError as exc:
-        raise ConfigError(f"--config: file {path} not found") from exc
+        raise error(f"{what} {path} not found") from exc
+    except IsADirectoryError as exc:
+        raise error(f"{what} {path} is a folder; give a .toml file") from exc
+    except OSError as exc:
+        raise error(f"{what} {path} cannot be read ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not valid TOML (not UTF-8 text: {exc.reason} at byte "
+                    f"{exc.start})") from exc  # fmt: skip
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from exc
+        raise error(f"{path}: not valid TOML ({exc})") from exc

@@ -72,7 +72,6 @@ import socket
 import sys
 import tempfile
 import time
-import tomllib
 import traceback
 import warnings
 import zlib
@@ -88,7 +87,7 @@ from sim.app.run import execute
 from sim.app.signals import stop_on_signals
 from sim.core.status import RunStatus
 from sim.io.run_folder import prepare_out_dir, write_atomic
-from sim.scenarios.config import DEFAULTS, RunConfig
+from sim.scenarios.config import DEFAULTS, RunConfig, read_toml_file
 from sim.scenarios.registry import SCENARIOS, scenario_config
 from sim.studies.status import ERROR_STATUSES, CaseStatus
 from sim.studies.sweep_report import write_outputs
@@ -224,13 +223,7 @@ def load_spec(path: str | Path, base_overrides: dict | None = None) -> SweepSpec
         SweepSpecError: missing file, bad TOML, or a bad key (named in the message).
     """
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError as exc:
-        raise SweepSpecError(f"sweep spec {path} not found") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepSpecError(f"{path}: not valid TOML ({exc})") from exc
+    data = read_toml_file(path, "sweep spec", SweepSpecError)
     if base_overrides:
         data.setdefault("base", {})
         if isinstance(data["base"], dict):
