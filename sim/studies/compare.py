@@ -77,14 +77,15 @@ from pathlib import Path
 import numpy as np
 
 from controllers import CONTROLLERS, controller_class
+from sim.app.flights import flight_for
 from sim.app.run import execute, resolve_config
 from sim.app.signals import stop_on_signals
 from sim.core.disturbances import DISTURBANCE_KINDS
 from sim.core.status import RunStatus
 from sim.io.plots import pyplot, save_figure
 from sim.io.run_folder import prepare_out_dir, write_atomic
-from sim.scenarios.build import build
 from sim.scenarios.config import RunConfig
+from sim.scenarios.ibvs import IBVS_SCENARIOS
 from sim.scenarios.registry import scenario_config
 from sim.studies.status import CaseStatus
 from sim.studies.workers import STOP_GRACE_S, local_pool, signal_workers
@@ -205,7 +206,7 @@ def _plan(scenario: str, names: list[str], overrides: dict):
             continue
         cfg = resolve_config(scenario, {**overrides, "controller": name}, None)
         try:
-            build(cfg)  # cheap (no simulation, no output); bad inputs raise here
+            flight_for(cfg)  # what `uam run` refuses up front is refused here, before output
         except UamError:
             raise
         except Exception as exc:  # noqa: BLE001 - a controller under construction
@@ -297,6 +298,12 @@ def run_comparison(
     if "controller" in shared:
         raise ConfigError("overrides: 'controller' is what a comparison varies; use controllers=")
     scenario_defaults = scenario_config(scenario)  # an unknown scenario raises here
+    if scenario in IBVS_SCENARIOS:
+        raise ConfigError(
+            f"scenario: {scenario} is flown only by the image-based controller of Ch. 3; "
+            "uam compare runs state-feedback controllers: pick another scenario "
+            "(see `uam scenarios`)"
+        )
     if disturbance == "scenario":
         disturbance = scenario_defaults.get("disturbance", "none")
     shared.update({"disturbance": disturbance})

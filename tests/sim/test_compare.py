@@ -163,6 +163,27 @@ def test_bad_options_are_errors_before_any_output(tmp_path, kwargs, match):
     assert not out.exists()
 
 
+@pytest.mark.parametrize(
+    ("args", "words"),
+    [
+        # each case was a 'failed' row before, with the reason only in comparison.md
+        (["ibvs-line", "--controllers", "geometric"], ["ibvs-line is flown only by the image"]),
+        # a worker's _ArrayMemoryError before; what `uam run` says now
+        (["hover", "--controllers", "geometric", "--duration", "1e9"],
+         ["duration = 1e+09 s", "TiB in memory"]),  # fmt: skip
+    ],
+    ids=["ibvs-scenario", "duration-1e9"],
+)
+def test_the_cli_refuses_what_uam_run_refuses_before_any_output(tmp_path, capsys, args, words):
+    out = tmp_path / "never"
+    assert main(["compare", *args, "--out", str(out), "--quiet", "--no-plots"]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("uam: error: ") and err.count("\n") == 1, err
+    for word in words:
+        assert word in err, err
+    assert not out.exists()
+
+
 def test_unknown_scenario_is_an_error_before_any_output(tmp_path):
     out = tmp_path / "never"
     with pytest.raises(ConfigError, match="no-such-scenario"):
