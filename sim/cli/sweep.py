@@ -9,6 +9,7 @@ from pathlib import Path
 
 from sim.studies.status import ERROR_STATUSES, CaseStatus
 from sim.studies.sweep import (
+    DEFAULT_BATCH_SIZE,
     SCHEDULER_TIMEOUT_S,
     SweepResult,
     SweepSpec,
@@ -65,6 +66,13 @@ def register(sub) -> None:
         "--no-run-folders",
         action="store_true",
         help="keep only case.json per case (workers without a shared file system)",
+    )
+    p.add_argument(
+        "--batch-size",
+        type=int,
+        default=DEFAULT_BATCH_SIZE,
+        help=f"cases per lockstep batch of the engine, one batch a worker or Dask task at a "
+        f"time (default: {DEFAULT_BATCH_SIZE})",
     )
     p.add_argument("--dry-run", action="store_true", help="print the cases and exit")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -123,6 +131,7 @@ def _sweep(spec: SweepSpec, out: Path, args, scheduler) -> SweepResult:
         progress=not args.quiet,
         retry_failed=args.retry_failed,
         keep_runs=not args.no_run_folders,
+        batch_size=args.batch_size,
     )
 
 

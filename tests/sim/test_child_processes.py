@@ -240,11 +240,12 @@ def test_ctrl_c_while_the_plots_are_written_keeps_a_valid_summary(tmp_path):
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 def test_a_signalled_comparison_stops_its_workers_and_keeps_its_table(tmp_path, signum):
     out = tmp_path / "cmp"
+    # --jobs 2: two batches (geometric + udbsc, dobsc), in two worker processes
     proc = _uam("compare", "hover", "--controllers", "geometric,dobsc,udbsc", "--duration",
-                "60", "--jobs", "2", "--out", str(out), "--no-plots", "--quiet")  # fmt: skip
+                "300", "--jobs", "2", "--out", str(out), "--no-plots", "--quiet")  # fmt: skip
     kids: list[int] = []
     try:
-        _wait_for(lambda: len(list(out.glob("*/config.toml"))) == 2, proc)
+        _wait_for(lambda: len(list(out.glob("*/config.toml"))) == 3, proc)
         time.sleep(0.5)
         kids = _descendants(proc.pid)
         assert len(kids) >= 2
@@ -256,7 +257,7 @@ def test_a_signalled_comparison_stops_its_workers_and_keeps_its_table(tmp_path, 
         if proc.poll() is None or _alive(kids):
             _kill_all(proc, kids)
     table = (out / "comparison.md").read_text()
-    assert table.count("interrupted") >= 3  # two stopped midway, one never started
-    for case in ("geometric", "dobsc"):
+    assert table.count("interrupted") >= 3  # every batch stopped midway
+    for case in ("geometric", "dobsc", "udbsc"):
         summary = json.loads((out / case / "summary.json").read_text())
         assert summary["status"] == "interrupted"
