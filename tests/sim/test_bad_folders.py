@@ -9,7 +9,11 @@ that is not JSON raised BadZipFile / JSONDecodeError tracebacks; ``replay --html
 from __future__ import annotations
 
 import json
+import os
 import shutil
+import subprocess
+import sys
+from pathlib import Path
 
 import pytest
 
@@ -90,3 +94,26 @@ def test_show_says_which_outputs_are_missing(run_dir, tmp_path, capsys):
     assert main(["show", str(bad)]) == 0
     out = capsys.readouterr().out
     assert "missing     plots, replay: not written" in out
+
+
+@pytest.mark.parametrize(
+    ("name", "text", "words"),
+    [
+        ("result.npz", b"PK\x03\x04 truncated", "result.npz: cannot be read as a NumPy"),
+        ("summary.json", b'{"status": "compl', "summary.json: cannot be read as JSON"),
+    ],
+    ids=["truncated-npz", "truncated-json"],
+)
+def test_uam_replay_on_a_broken_folder_is_one_line_and_starts_no_server(
+    run_dir, tmp_path, name, text, words
+):
+    """The live replay (no --html) refuses before it starts its meshcat bridge: a
+    subprocess, so that a replay that did start would time out instead of hanging."""
+    bad = _broken(run_dir, tmp_path, name, text)
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.run([sys.executable, "-m", "sim.cli", "replay", str(bad), "--port", "7351"],
+                          cwd=root, env={**os.environ, "PYTHONPATH": str(root)},
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 2 and proc.stdout == "", (proc.stdout, proc.stderr)
+    assert proc.stderr.startswith(f"uam: error: {bad / name}: {words.split(': ', 1)[1]}")
+    assert proc.stderr.count("\n") == 1, proc.stderr

@@ -59,3 +59,18 @@ def test_the_cli_prints_the_table(capsys):
     assert out[0].split()[:4] == ["KEY", "TYPE", "DEFAULT", "UNIT"]
     duration = next(line for line in out if line.startswith("duration "))
     assert duration.split()[1:4] == ["float", "5.0", "s"]
+
+
+@pytest.mark.parametrize("command", [["run"], ["model"]], ids=["run", "model"])
+def test_help_names_the_vehicle_that_carries_z1_and_explains_the_disturbances(command, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main([*command, "--help"])
+    assert exit_.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())  # argparse wraps at the terminal width
+    assert "z1 (on --vehicle hexarotor)" in text  # --arm
+    assert "hexarotor' (heavy lift, for z1)" in text or "hexarotor (heavy lift, for z1)" in text
+    if command == ["run"]:
+        for words in ("ch4: constant 0.2 N force and 0.2 N m torque", "ch5: constant 0.3 N",
+                      "eq4.29: triangular acceleration disturbance", "eq4.30: vehicle mass",
+                      "eq4.29+4.30: both"):  # fmt: skip
+            assert words in text, words
