@@ -27,9 +27,12 @@ What a fresh venv can and cannot see:
   kernels are built again next to the installed modules).
 
 Building needs setuptools >= 77 from the package index (pip's build isolation),
-as ``make`` does. CI cost, measured on the project's 2-core machine under load:
-about 80 s for the tests of this file together (two builds of ~5 s, two cold numba
-compilations of the engine's kernels, ~25 s each, one Dask scheduler and worker).
+as ``make`` does. CI cost, measured on the project's 2-core machine shared with
+other jobs (load 3.6-4.6): 138 s wall, 82 s CPU for the tests of this file (one
+wheel build of ~15 s, one cold numba compilation of the engine's kernels in the
+wheel venv, ~70 s of it, the editable install flown with ``UAM_NO_JIT=1``, one Dask
+scheduler and worker). With a second cold compilation for the editable install it
+was 236 s at load 4.5-5.5.
 """
 
 from __future__ import annotations
@@ -208,8 +211,12 @@ def test_wheel_installs_and_runs_outside_the_tree(wheel_venv):
 
 
 def test_editable_install_runs_outside_the_tree(tmp_path):
-    """``pip install -e`` (what ``make`` does): the URDFs come from the source tree."""
-    env = _env(tmp_path)
+    """``pip install -e`` (what ``make`` does): the URDFs come from the source tree.
+
+    With ``UAM_NO_JIT=1``: what this test adds to the wheel test is where the packages
+    and the URDFs are found; a cold numba compilation of the engine (which the wheel
+    and the Dask tests do from an installed tree) would add ~60-100 s under load."""
+    env = {**_env(tmp_path), "UAM_NO_JIT": "1"}
     src = _copy_source(tmp_path / "src")
     python = _fresh_venv(tmp_path / "venv", env)
     _pip("--python", python, "install", "--no-deps", "-e", src, env=env, cwd=tmp_path)
