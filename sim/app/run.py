@@ -109,6 +109,12 @@ def resolve_config(
         source = "config"
         data = scenario_config(scenario or "hover")
     data.update(_absolute_paths({k: v for k, v in overrides.items() if v is not None}))
+    if sets and "scenario" in sets and sets["scenario"] != data.get("scenario"):
+        raise ConfigError(
+            f"--set scenario={sets['scenario']}: the scenario sets every other default, so it "
+            f"cannot be changed by --set (this would fly {data.get('scenario')!r} under the "
+            f"name {sets['scenario']!r}); name it instead: `uam run {sets['scenario']} ...`"
+        )
     for key, value in _absolute_paths(sets or {}).items():
         if isinstance(value, dict) and isinstance(data.get(key), dict):
             data[key] = {**data[key], **value}

@@ -28,6 +28,11 @@ CASES = [
     (["ibvs-line", "--seed", "-1"], ["seed must be >= 0", "got -1"]),
     # silently ignored before
     (["hover", "--set", "ibvs.x=3"], ["ibvs: the [ibvs] options (x)", "'hover' has none"]),
+    # flew the hover labelled figure8-fixed-arm before
+    (
+        ["hover", "--set", "scenario=figure8-fixed-arm"],
+        ["--set scenario=figure8-fixed-arm", "fly 'hover' under", "`uam run figure8-fixed-arm"],
+    ),
 ]
 
 
