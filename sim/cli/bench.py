@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from sim.io.run_folder import check_writable_file
 from sim.studies.bench import markdown_table, run_bench, write_bench
 
 __all__ = ["register"]
@@ -31,6 +32,7 @@ def register(sub) -> None:
 
 
 def _cmd_bench(args) -> int:
+    check_writable_file(args.out)  # before minutes of measuring
     controllers = None if not args.controllers else args.controllers.split(",")
     result = run_bench(quick=args.quick, controllers=controllers, startup=not args.no_startup,
                        gym=not args.no_gym)  # fmt: skip

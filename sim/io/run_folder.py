@@ -37,6 +37,7 @@ __all__ = [
     "RunSlot",
     "open_run_slot",
     "write_atomic",
+    "check_writable_file",
     "write_npz",
     "write_summary",
     "manifest",
@@ -170,6 +171,28 @@ def write_atomic(path: str | Path, data: bytes | str | Callable[[BinaryIO], None
     except BaseException:
         _unlink_quietly(tmp)
         raise
+    return path
+
+
+def check_writable_file(path: str | Path) -> Path:
+    """Check, before a long computation, that :func:`write_atomic` can write ``path``:
+    not a folder, and its folder takes a new file (probed with the temporary name that
+    write_atomic uses, removed again).
+
+    Raises:
+        OutputError: as :func:`write_atomic` would, naming the path and why.
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise OutputError(f"{path}: is a folder, not a file; give the path of a file")
+    probe = path.with_name(f".{path.name}.tmp")
+    try:
+        with open(probe, "wb"):
+            pass
+    except OSError as exc:
+        raise OutputError(f"{path}: cannot write it ({exc.strerror or exc})") from exc
+    finally:
+        _unlink_quietly(probe)
     return path
 
 

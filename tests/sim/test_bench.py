@@ -9,6 +9,7 @@ quotients they claim to be, and bench.json round-trips.
 from __future__ import annotations
 
 import json
+import time
 
 import pytest
 
@@ -89,3 +90,16 @@ def test_the_gym_entry_counts_env_steps_per_cpu_second():
     # env-steps/s x us per vehicle-step = 1e6 / substeps, repetition by repetition
     assert row["env_steps_per_s"]["max"] * row["vehicle_step_us"]["min"] == pytest.approx(1e5)
     assert row["env_steps_timed"] == 4 * 3 * 2
+
+
+@pytest.mark.parametrize("out", ["/proc/x.json", "FOLDER"], ids=["unwritable", "folder"])
+def test_an_unwritable_out_is_refused_before_the_measurements(tmp_path, capsys, out):
+    """Before: minutes of measuring, then an error when bench.json was written."""
+    out = str(tmp_path) if out == "FOLDER" else out
+    started = time.monotonic()
+    assert main(["bench", "--quick", "--out", out]) == 2
+    assert time.monotonic() - started < 5
+    err = capsys.readouterr().err
+    assert err.startswith(f"uam: error: {out}: ") and err.count("\n") == 1, err
+    assert "cannot write it" in err or "is a folder, not a file" in err
+    assert not list(tmp_path.glob(".*.tmp"))
