@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from sim.io.run_folder import check_writable_file
 from sim.viz.live import serve_run
 from sim.viz.replay import write_replay_for_run
 
@@ -25,6 +26,7 @@ def register(sub) -> None:
 
 def _cmd_replay(args) -> int:
     if args.html:
+        check_writable_file(args.html)
         path = write_replay_for_run(args.dir, args.html, fps=args.fps)
         print(f"wrote {path}")
         return 0

@@ -12,7 +12,7 @@ import warnings
 from pathlib import Path
 
 from sim.cli import bench, compare, home, replay, run, sweep
-from sim.io.run_folder import write_atomic
+from sim.io.run_folder import check_writable_file, write_atomic
 from uam_pin import UAM
 from uam_pin.errors import UamError
 
@@ -41,6 +41,8 @@ def _add_uam_options(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_model(args) -> int:
+    if args.save:
+        check_writable_file(args.save)  # before composing
     uam = UAM.load(
         vehicle=args.vehicle,
         arm=args.arm if args.arm is not None else "thesis",

@@ -176,12 +176,14 @@ def write_atomic(path: str | Path, data: bytes | str | Callable[[BinaryIO], None
 
 def check_writable_file(path: str | Path) -> Path:
     """Check, before a long computation, that :func:`write_atomic` can write ``path``:
-    not a folder, and its folder takes a new file (probed with the temporary name that
-    write_atomic uses, removed again).
+    not a folder (nor a name ending in '/', which names one), and its folder takes a
+    new file (probed with the temporary name that write_atomic uses, removed again).
 
     Raises:
         OutputError: as :func:`write_atomic` would, naming the path and why.
     """
+    if str(path).endswith(("/", os.sep)):
+        raise OutputError(f"{path}: names a folder, not a file; give the path of a file")
     path = Path(path)
     if path.is_dir():
         raise OutputError(f"{path}: is a folder, not a file; give the path of a file")

@@ -117,3 +117,15 @@ def test_uam_replay_on_a_broken_folder_is_one_line_and_starts_no_server(
     assert proc.returncode == 2 and proc.stdout == "", (proc.stdout, proc.stderr)
     assert proc.stderr.startswith(f"uam: error: {bad / name}: {words.split(': ', 1)[1]}")
     assert proc.stderr.count("\n") == 1, proc.stderr
+
+
+@pytest.mark.parametrize("command", ["model", "replay-html"])
+def test_a_path_ending_in_a_slash_is_refused_and_nothing_is_written(run_dir, tmp_path, capsys,
+                                                                    command):  # fmt: skip
+    """Before: `uam model --save new/` wrote a file named 'new'."""
+    target = f"{tmp_path}/new/"
+    args = ["model", "--save", target] if command == "model" else [
+        "replay", str(run_dir), "--html", target]  # fmt: skip
+    assert main(args) == 2
+    assert f"{target}: names a folder, not a file" in _one_error_line(capsys)
+    assert list(tmp_path.iterdir()) == []
