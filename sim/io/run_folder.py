@@ -57,6 +57,8 @@ def prepare_out_dir(out: Path) -> Path:
         ConfigError: the folder cannot be created or written.
     """
     out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"--out: {out} is a file, not a folder")
     try:
         out.mkdir(parents=True, exist_ok=True)
         probe = out / ".write-probe"
@@ -119,8 +121,6 @@ def open_run_slot(out: str | Path, *, force: bool = False) -> RunSlot:
             no ``force``, or it cannot be written.
     """
     out = Path(out)
-    if out.exists() and not out.is_dir():
-        raise ConfigError(f"--out: {out} is a file, not a folder")
     if is_run_folder(out):
         work = out.with_name(f".{out.name}.new-{os.getpid()}")
         shutil.rmtree(work, ignore_errors=True)

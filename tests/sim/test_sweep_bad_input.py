@@ -77,3 +77,17 @@ def test_a_sweep_whose_every_case_errors_exits_non_zero(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "every case failed (2 error/failed/lost)" in err and "unknown option 'bogus'" in err
     assert (out / "report.md").is_file()
+
+
+@pytest.mark.parametrize("command", ["sweep", "compare"])
+def test_an_out_that_is_a_file_is_one_line_naming_it(tmp_path, capsys, command):
+    """Before: 'cannot write to OUT (File exists)' for a sweep; the file stays as it was."""
+    out = tmp_path / "notes.txt"
+    out.write_text("keep me")
+    if command == "sweep":
+        args = [str(_spec(tmp_path)), "--workers", "0"]
+    else:
+        args = ["hover", "--controllers", "geometric", "--duration", "0.3", "--no-plots"]
+    assert main([command, *args, "--out", str(out), "--quiet"]) == 2
+    assert f"--out: {out} is a file, not a folder" in _error(capsys)
+    assert out.read_text() == "keep me"
