@@ -26,7 +26,7 @@ LAZY_OK = ("matplotlib", "meshcat", "pinocchio.visualize", "tornado", "zmq", "um
 
 #: Imports inside a function by design: (file, module). The ``uam`` entry point imports
 #: the command line inside ``main`` so that a Ctrl-C during those imports is one line.
-LAZY_BY_DESIGN = {("sim/cli/__init__.py", "sim.cli.uam")}
+LAZY_BY_DESIGN = {("sim/cli/__init__.py", "sim.cli.uam"), ("sim/__init__.py", "sim.app")}
 
 #: Known exceptions in files this change could not edit (uam_pin/model.py imports the
 #: vector check of uam_pin/frames.py); each is a (module, name) to remove when fixed.

@@ -8,16 +8,17 @@ import tomllib
 from pathlib import Path
 
 from controllers import CONTROLLERS
-from sim.app.run import execute, resolve_config
+from sim.app.run import default_out_dir, execute, resolve_config
 from sim.core.disturbances import DISTURBANCE_HELP
 from sim.core.status import RunStatus
 from sim.io.run_folder import load_run
 from sim.scenarios.keys import config_keys, format_keys
 from sim.scenarios.registry import scenario_lines
+from sim.studies.seeded_batch import check_batch_size, run_seeded_batch
 from sim.viz.live import LiveView
 from uam_pin.errors import ConfigError
 
-__all__ = ["register"]
+__all__ = ["register", "parse_sets"]
 
 
 def register(sub) -> None:
@@ -48,7 +49,9 @@ def _register_run(sub) -> None:
     )
     p.add_argument("scenario", nargs="?", help="scenario name (default: the config's, or hover)")
     p.add_argument(
-        "--controller", help=f"vehicle controller: {', '.join(CONTROLLERS)} (default: geometric)"
+        "--controller", help=f"vehicle controller: {', '.join(CONTROLLERS)} (default: the "
+        "scenario's: ioabsc for the Ch. 4 scenarios, as the thesis flew them; geometric for "
+        "hover)"
     )
     p.add_argument(
         "--arm",
@@ -74,7 +77,9 @@ def _register_run(sub) -> None:
         help="; ".join(f"{name}: {what}" for name, what in DISTURBANCE_HELP.items())
         + " (default: the scenario's)",
     )
-    p.add_argument("--seed", type=int, help="random seed (default: 0)")
+    p.add_argument(
+        "--seed", type=int, help="random seed; with --batch the batch's seed (default: 0)"
+    )
     p.add_argument("--out", help="run folder (default: runs/<scenario>-<controller>-<arm>-<time>)")
     p.add_argument(
         "--force",
@@ -108,6 +113,18 @@ def _register_run(sub) -> None:
         help="override any config key, TOML value, dotted for tables "
         "(e.g. --set ibvs.noise='\"none\"' --set gains.k_x=20 --set initial.p_ned=[0,0,-2])",
     )
+    p.add_argument(
+        "--batch",
+        type=int,
+        metavar="N",
+        help="fly N seeded variations of the scenario as one lockstep batch (initial "
+        "position and attitude errors, disturbance constants, initial estimates; --set fixes "
+        "any of them) into OUT/case-000 ... and OUT/batch.csv; --seed is the batch's seed",
+    )
+    p.add_argument("--plots", action="store_true", help="with --batch: write each case's plots/")
+    p.add_argument(
+        "--replay", action="store_true", help="with --batch: write each case's replay.html"
+    )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.add_argument(
         "--list-keys",
@@ -118,7 +135,7 @@ def _register_run(sub) -> None:
     p.set_defaults(func=_cmd_run)
 
 
-def _parse_sets(items: list[str]) -> dict:
+def parse_sets(items: list[str]) -> dict:
     """``--set a.b=VALUE`` -> {"a": {"b": VALUE}} with VALUE parsed as TOML (else a string)."""
     out: dict = {}
     for item in items:
@@ -179,7 +196,9 @@ def _cmd_run(args) -> int:
         overrides["thrust_check"] = False
     if args.dt is not None and args.control_dt is None and args.config is None:
         overrides["control_dt"] = max(args.dt, 0.001)
-    cfg = resolve_config(args.scenario, overrides, args.config, _parse_sets(args.set))
+    if args.batch is not None:
+        return _cmd_run_batch(args, overrides)
+    cfg = resolve_config(args.scenario, overrides, args.config, parse_sets(args.set))
     if args.list_keys:
         print(format_keys(config_keys(cfg)))
         return 0
@@ -201,6 +220,27 @@ def _cmd_run(args) -> int:
     if outcome.signum:
         return 128 + outcome.signum  # 130 for SIGINT, 143 for SIGTERM, as a shell reports it
     return 0 if outcome.status == RunStatus.COMPLETED else 1
+
+
+def _cmd_run_batch(args, overrides: dict) -> int:
+    """``uam run SCENARIO --batch N``: every bad input is refused before anything is written."""
+    check_batch_size(args.batch)
+    for flag, given in (("--config", args.config), ("--live", args.live),
+                        ("--live-fast", args.live_fast)):  # fmt: skip
+        if given:
+            raise ConfigError(
+                f"--batch: cannot be combined with {flag} (a batch varies a scenario; "
+                "fly a case's config.toml alone with `uam run --config`)"
+            )
+    sets = parse_sets(args.set)
+    cfg = resolve_config(args.scenario, overrides, None, sets)
+    out = Path(args.out) if args.out else default_out_dir(cfg)
+    result = run_seeded_batch(cfg, args.batch, cfg["seed"], out, sets=sets, plots=args.plots,
+                              replay=args.replay, progress=not args.quiet)  # fmt: skip
+    print(result.summary_line())
+    if result.signum:
+        return 128 + result.signum
+    return 0 if all(s == RunStatus.COMPLETED for s in result.statuses) else 1
 
 
 def _register_show(sub) -> None:

@@ -1,7 +1,7 @@
 """The ``uam`` command line. Entry points stay thin: they parse, then call the library.
 
 ``uam model`` is here; every other subcommand registers itself from its module of
-``sim.cli`` (run, scenarios, show, replay, home, compare, sweep, bench).
+``sim.cli`` (run, scenarios, show, replay, home, compare, sweep, bench, reproduce).
 """
 
 from __future__ import annotations
@@ -11,7 +11,7 @@ import sys
 import warnings
 from pathlib import Path
 
-from sim.cli import bench, compare, home, replay, run, sweep
+from sim.cli import bench, compare, home, replay, reproduce, run, sweep
 from sim.io.run_folder import check_writable_file, write_atomic
 from uam_pin import UAM
 from uam_pin.errors import UamError
@@ -82,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=_cmd_model)
 
-    for module in (run, replay, home, compare, sweep, bench):
+    for module in (run, replay, home, compare, sweep, bench, reproduce):
         module.register(sub)
     return parser
 

@@ -128,17 +128,7 @@ def allocate_row(u, t1, t2, t3, prm, f_cmd, f):
     else:
         for i in range(n):
             f[i] = f_cmd[i]
-    saturated = False
-    for i in range(n):  # clamp (NaN stays NaN, as np.minimum / np.maximum)
-        x = f[i]
-        if x < f_min:
-            x = f_min
-        if x > f_max:
-            x = f_max
-        f[i] = x
-        if x != f_cmd[i]:
-            saturated = True
-    return saturated
+    return clamp_row(prm, f, f_cmd, f)
 
 
 @njit(cache=True)
@@ -151,14 +141,15 @@ def lag_step(f, f_cmd, dt, time_constant_s):
 
 
 @njit(cache=True)
-def realize_row(prm, f_cmd, f):
-    """Rotor thrust commands f_cmd (n) [N] each clamped to [f_min, f_max] into f (n)
-    (``Mixer.realize``, the rotor-thrust input path); returns saturated."""
+def clamp_row(prm, src, f_cmd, f):
+    """f (n) = src (n) [N] each clamped to [f_min, f_max] (NaN stays NaN, as np.minimum /
+    np.maximum); returns saturated, whether any f differs from f_cmd (n). src may be f
+    (the last step of :func:`allocate_row`) or f_cmd (:func:`realize_row`)."""
     n = int(prm[MIX_P_N])
     f_min, f_max = prm[MIX_P_F_MIN], prm[MIX_P_F_MAX]
     saturated = False
     for i in range(n):
-        x = f_cmd[i]
+        x = src[i]
         if x < f_min:
             x = f_min
         if x > f_max:
@@ -167,6 +158,13 @@ def realize_row(prm, f_cmd, f):
         if x != f_cmd[i]:
             saturated = True
     return saturated
+
+
+@njit(cache=True)
+def realize_row(prm, f_cmd, f):
+    """Rotor thrust commands f_cmd (n) [N] each clamped to [f_min, f_max] into f (n)
+    (``Mixer.realize``, the rotor-thrust input path); returns saturated."""
+    return clamp_row(prm, f_cmd, f_cmd, f)
 
 
 @njit(cache=True)
@@ -250,13 +248,23 @@ class Mixer:
     ``B`` (4, n) gives ``[u, tau_frd] = B f``; for a quadrotor it is square and
     invertible and ``allocate`` solves it exactly before clamping each rotor to
     [f_min, f_max]. The realized (u, tau) is ``B f_clamped``.
+
+    ``ideal=True`` models the actuators the thesis's simulations assume (config key
+    ``actuators = "ideal"``): no rotor limits (f_min = -inf, f_max = +inf in the row,
+    so the allocation never saturates) and the commanded (u, tau_frd) realized as
+    ``B B^+ [u, tau_frd]``, i.e. exactly up to rounding; the rotor thrusts reported are
+    ``B^+ [u, tau_frd]`` (they may be negative).
     """
 
-    def __init__(self, rotors: RotorSet):
+    def __init__(self, rotors: RotorSet, ideal: bool = False):
         self.rotors = rotors
+        self.ideal = bool(ideal)
         W = rotor_wrench_flu(rotors)
         self.B = np.vstack([W[2:3], T_FLIP @ W[3:6]])  # thrust along +z FLU, torque in FRD
-        self.f_min, self.f_max = rotors.f_min, rotors.f_max
+        if self.ideal:
+            self.f_min, self.f_max = -math.inf, math.inf
+        else:
+            self.f_min, self.f_max = rotors.f_min, rotors.f_max
         n = self.n_rot
         row = np.zeros(mixer_row_size(n))
         row[MIX_P_N], row[MIX_P_F_MIN], row[MIX_P_F_MAX] = n, self.f_min, self.f_max

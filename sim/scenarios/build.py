@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 import pinocchio as pin
@@ -191,6 +191,8 @@ def build(cfg: RunConfig) -> Setup:
     payload, scene = _payload(cfg, uam, reference)
     arm_ctrl, aref = _arm(cfg, uam)
     disturbance = disturbance_for(cfg["disturbance"], uam.total_mass, uam.vehicle_mass)
+    if cfg["disturbance_constants"]:  # the config's constants in place of the named ones
+        disturbance = replace(disturbance, **cfg["disturbance_constants"])
     init = cfg["initial"]
     if "alpha" in init:
         alpha0 = np.asarray(init["alpha"], float)
@@ -206,8 +208,9 @@ def build(cfg: RunConfig) -> Setup:
     alpha_dot0 = np.asarray(aref(0.0)[1], float) if aref is not None else np.zeros(0)
     q0, v0 = initial_state(init["p_ned"], init["v_ned"], init["eta"], init["omega_frd"], alpha0,
                            alpha_dot0)  # fmt: skip
+    mixer = Mixer(uam.rotors, ideal=cfg["actuators"] == "ideal")
     case = UamCase(
-        uam=uam, controller=controller, reference=reference, mixer=Mixer(uam.rotors),
+        uam=uam, controller=controller, reference=reference, mixer=mixer,
         q0=np.asarray(q0, float), v0=np.asarray(v0, float), arm_controller=arm_ctrl,
         arm_reference=aref, disturbance=disturbance, payload=payload,
         motor_time_constant=float(cfg["motor_time_constant"]),

@@ -19,7 +19,7 @@ from controllers.backstepping_common import FULL_SIMULATOR_GAINS
 from uam_pin.checks import positive, vector
 from uam_pin.errors import ConfigError
 
-__all__ = ["DEFAULTS", "RunConfig", "load_config_file", "read_toml_file"]
+__all__ = ["DEFAULTS", "DISTURBANCE_CONSTANTS", "RunConfig", "load_config_file", "read_toml_file"]
 
 #: Every key a run config may have, with its default.
 DEFAULTS: dict[str, Any] = {
@@ -39,7 +39,13 @@ DEFAULTS: dict[str, Any] = {
     "reference": {"kind": "hover", "p_ned": [0.0, 0.0, -1.0], "psi": 0.0},
     "arm_reference": "fixed",
     "disturbance": "none",
+    # the constant force f_ext_ned [N] and torque tau_ext_frd [N m] of eq. 2.5, each 3
+    # numbers, in place of the named disturbance's (its time-varying parts stay)
+    "disturbance_constants": {},
     "motor_time_constant": 0.0,  # [s]; 0 = ideal motors
+    # rotors: the vehicle's rotor mixer (eq. 2.7) with its thrust limits; ideal: the
+    # commanded (u, tau) applied exactly, no saturation (the thesis's simulations)
+    "actuators": "rotors",
     "gains": {},
     "controller_options": {},
     # Joint PID of the arm (kp, ki, kd scalars or per joint). Empty: the documented
@@ -58,7 +64,10 @@ DEFAULTS: dict[str, Any] = {
     "settle_time": 10.0,  # [s] start of the "after settle" metrics
 }
 
+#: The keys of ``disturbance_constants``: the constant force [N] NED and torque [N m] FRD.
+DISTURBANCE_CONSTANTS = ("f_ext_ned", "tau_ext_frd")
 _MODES = ("sampled", "continuous")
+_ACTUATORS = ("rotors", "ideal")
 _INTEGRATORS = ("rk4", "euler")
 
 
@@ -148,6 +157,15 @@ class RunConfig(dict):
         ratio = self["control_dt"] / self["dt"]
         if abs(ratio - round(ratio)) > 1e-9:
             raise ConfigError(f"{source}: control_dt must be a whole multiple of dt")
+        if self["actuators"] not in _ACTUATORS:
+            raise ConfigError(
+                f"{source}: actuators must be one of {_ACTUATORS}, got {self['actuators']!r}"
+            )
+        if self["actuators"] == "ideal" and self["motor_time_constant"]:
+            raise ConfigError(
+                f"{source}: motor_time_constant needs actuators = 'rotors' (ideal actuators "
+                "apply the commanded wrench at once)"
+            )
         if self["mode"] == "continuous" and self["motor_time_constant"]:
             raise ConfigError(f"{source}: motor_time_constant needs mode = 'sampled'")
         if not isinstance(self["seed"], int) or isinstance(self["seed"], bool):
@@ -172,6 +190,16 @@ class RunConfig(dict):
         for key in ("controller", "vehicle", "arm", "scenario", "arm_reference", "disturbance"):
             if not isinstance(self[key], str):
                 raise ConfigError(f"{source}: {key} must be a string, got {self[key]!r}")
+        constants = self["disturbance_constants"]
+        unknown = sorted(set(constants) - set(DISTURBANCE_CONSTANTS))
+        if unknown:
+            raise ConfigError(
+                f"{source}: disturbance_constants has unknown key(s) {unknown}; known: "
+                f"{', '.join(DISTURBANCE_CONSTANTS)}"
+            )
+        for key in constants:
+            constants[key] = vector(f"{source}: disturbance_constants.{key}", constants[key], 3,
+                                    error=ConfigError).tolist()  # fmt: skip
         if not isinstance(self["reference"], dict) or "kind" not in self["reference"]:
             raise ConfigError(f"{source}: reference must be a table with a 'kind'")
 

@@ -66,6 +66,8 @@ KEY_DOCS: dict[str, tuple[str, str]] = {
     "arm_reference": ("", " | ".join(ARM_REFERENCE_KINDS)),
     "disturbance": ("", " | ".join(DISTURBANCE_KINDS) + " (`uam run --help`)"),
     "motor_time_constant": ("s", "first-order rotor lag; 0: ideal motors"),
+    "actuators": ("", "rotors (the mixer and rotor limits) | ideal (the commanded thrust and "
+                  "torques exactly, as the thesis's simulations)"),
     "arm_gains.kp": ("N m/rad", "joint PID, a number or one per joint"),
     "arm_gains.ki": ("N m/(rad s)", "joint PID integral gain"),
     "arm_gains.kd": ("N m s/rad", "joint PID derivative gain"),

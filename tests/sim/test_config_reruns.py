@@ -32,7 +32,7 @@ def test_a_config_of_one_scenario_with_another_scenario_named_is_refused(tmp_pat
 
 def test_a_config_without_a_scenario_takes_the_named_scenarios_defaults(tmp_path):
     cfg = tmp_path / "gains.toml"
-    cfg.write_text("[gains]\nk_x = 20.0\n")
+    cfg.write_text('controller = "geometric"\n[gains]\nk_x = 20.0\n')  # Ch. 4: IOABSC by default
     out = tmp_path / "f8"
     assert _run("figure8-moving-arm", "--config", str(cfg), "--out", str(out)) == 0
     written = tomllib.loads((out / "config.toml").read_text())

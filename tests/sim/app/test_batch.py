@@ -39,7 +39,10 @@ VARIANTS = [
 
 
 def _cfg(scenario, overrides):
-    return resolve_config(scenario, {"duration": DURATION, **overrides}, None)
+    """The geometric controller unless the variant names another (the Ch. 4 scenarios
+    fly IOABSC by default)."""
+    return resolve_config(scenario, {"duration": DURATION, "controller": "geometric",
+                                     **overrides}, None)
 
 
 def _assert_bitwise(a: dict, b: dict, label) -> None:
@@ -144,3 +147,14 @@ def test_without_the_truth_the_run_is_the_same_minus_its_truth_arrays(controller
     assert set(full) - set(lean) == truth and set(lean) <= set(full)
     for key in lean:
         assert lean[key].tobytes() == full[key].tobytes(), key
+
+
+def test_run_batch_is_the_package_entry_point(batch):
+    """``from sim import run_batch`` is ``sim.app.batch.run_batch``: same cases, same bits."""
+    import sim
+
+    assert sim.run_batch is run_batch and "run_batch" in sim.__all__
+    configs, res = batch
+    out = sim.run_batch(configs[:1])
+    assert isinstance(out, sim.BatchResult)
+    _same_case(out[0], res[0], 0)
