@@ -163,14 +163,24 @@ class SeededBatch:
         )
 
 
+#: The most cases of one ``--batch`` (each is a run folder, and every case is validated
+#: before the first flies: 10^8 sat minutes in that loop without a word).
+MAX_BATCH_CASES = 100_000
+
+
 def check_batch_size(n) -> int:
-    """``--batch N``: a whole number >= 1.
+    """``--batch N``: a whole number in [1, :data:`MAX_BATCH_CASES`].
 
     Raises:
         ConfigError: naming ``--batch``.
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ConfigError(f"--batch: the number of cases is a whole number >= 1, got {n!r}")
+    if n > MAX_BATCH_CASES:
+        raise ConfigError(
+            f"--batch: {n} cases, more than {MAX_BATCH_CASES} (each one a run folder); fly "
+            "fewer, or a sweep (`uam sweep`, docs/sweeps.md) with --no-run-folders"
+        )
     return int(n)
 
 

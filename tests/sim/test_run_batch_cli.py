@@ -121,7 +121,8 @@ def test_estimates_and_disturbance_constants_vary_around_nominal():
 @pytest.mark.parametrize(
     "extra",
     [["--batch", "0"], ["--batch", "-2"], ["--batch", "2.5"], ["--batch", "x"],
-     ["--batch", "2", "--config", "CONFIG"]],
+     ["--batch", "2", "--config", "CONFIG"],
+     ["--batch", "100000000"]],  # before: minutes of validating cases without a word
 )  # fmt: skip
 def test_bad_batch_is_refused_before_anything_is_written(extra, tmp_path, capsys):
     config = tmp_path / "c.toml"
