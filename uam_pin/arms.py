@@ -11,13 +11,14 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from uam_pin.errors import UnknownArmError
-from uam_pin.paths import URDF_DIR, example_robot_data_share
+from uam_pin.paths import example_robot_data_share, project_urdf
 
 __all__ = ["ArmSpec", "KNOWN_ARMS", "KNOWN_VEHICLES", "arm_spec", "vehicle_path"]
 
 KNOWN_VEHICLES: dict[str, str] = {
     "thesis": "thesis_quadrotor.urdf",  # Table 4.1
     "ibvs": "ibvs_quadrotor.urdf",  # Table 3.2
+    "hexarotor": "hexarotor.urdf",  # not in the thesis: a heavy-lift vehicle for z1
 }
 
 
@@ -65,7 +66,7 @@ _PI = 3.141592653589793
 _ARMS = {
     "thesis": lambda: ArmSpec(
         "thesis",
-        URDF_DIR / "thesis_arm_2dof.urdf",
+        project_urdf("thesis_arm_2dof.urdf"),
         root="arm_mount",
         ee_frame="end_effector",
         note="Table 4.2; mount 0.05 m below the centre (Fig. 4.1).",
@@ -105,7 +106,8 @@ _ARMS = {
         ee_frame="gripperStator",
         drop_links=("world",),
         mount_rpy=(_PI, 0.0, 0.0),
-        note="Unitree Z1 (about 5 kg): too heavy for the thesis vehicle.",
+        note="Unitree Z1 (about 5.2 kg): too heavy for the thesis vehicle (178 % of its "
+        "thrust); fly it on vehicle 'hexarotor' (51 %).",
     ),
 }
 
@@ -117,7 +119,11 @@ def arm_spec(arm: str | Path) -> ArmSpec:
     """The ArmSpec of a known arm name or of a URDF file path.
 
     A file path becomes an arm whose root is its URDF root link and whose end
-    effector is its last link, mounted 0.05 m below the vehicle centre.
+    effector is its last link, mounted 0.05 m below the vehicle centre, the right
+    way up or upside down (``mount_rpy = (pi, 0, 0)``), whichever puts its centre
+    of mass at the zero pose below its root: an arm must hang under the airframe,
+    and URDFs of arms on a table point up (so100, so101 and z1 are flipped for the
+    same reason). ``mount.rpy`` overrides the choice.
 
     Raises:
         UnknownArmError: neither a known name nor an existing file.
@@ -127,12 +133,38 @@ def arm_spec(arm: str | Path) -> ArmSpec:
         return _ARMS[key]()
     path = Path(key)
     if path.suffix.lower() == ".urdf" or path.exists():
+        if path.is_dir():
+            raise UnknownArmError(f"arm: {path} is a folder; give the arm's .urdf file")
         if not path.is_file():
             raise UnknownArmError(f"arm: URDF file {path} not found")
-        return ArmSpec(path.stem, path.resolve(), root="", ee_frame=None)
+        return _file_arm(path.resolve())
     raise UnknownArmError(
         f"arm: unknown arm {key!r}; known arms: {', '.join(KNOWN_ARMS)}, "
         "'none' for a bare vehicle, or a path to a .urdf file"
+    )
+
+
+def _file_arm(path: Path) -> ArmSpec:
+    """The ArmSpec of a URDF file: mounted so that it hangs (see :func:`arm_spec`)."""
+    from uam_pin.errors import UrdfError
+    from uam_pin.validate import zero_pose_com
+
+    try:
+        text = path.read_text()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UrdfError(f"{path}: cannot read the arm URDF ({exc})") from exc
+    _, com = zero_pose_com(text, str(path))
+    if com[2] <= 0.0:
+        return ArmSpec(path.stem, path, root="", ee_frame=None)
+    return ArmSpec(
+        path.stem,
+        path,
+        root="",
+        ee_frame=None,
+        mount_rpy=(_PI, 0.0, 0.0),
+        note=f"mounted upside down (mount.rpy = [pi, 0, 0]): at its zero pose the arm's "
+        f"centre of mass is {com[2]:.3f} m above its root link, so it would stand on the "
+        "airframe; set mount.rpy to mount it otherwise",
     )
 
 
@@ -140,7 +172,7 @@ def vehicle_path(vehicle: str | Path) -> Path:
     """The URDF path of a known vehicle name or a file."""
     key = str(vehicle)
     if key in KNOWN_VEHICLES:
-        return URDF_DIR / KNOWN_VEHICLES[key]
+        return project_urdf(KNOWN_VEHICLES[key])
     path = Path(key)
     if not path.is_file():
         raise UnknownArmError(

@@ -14,15 +14,20 @@ builtin that fits. Which layer raises which:
   (the nominal plant, the replay); ``IKError`` (``sim.kinematics.ik``) for an
   unreachable target; ``VisionError`` (``sim.vision``) for a bad camera, target
   or feature input; ``RunFolderError`` (``sim.io.run_folder``) for a folder that
-  is not a run or cannot be read.
+  is not a run or cannot be read; ``OutputError`` (``write_atomic``) for an output
+  file that cannot be written.
 
 Physical failure (divergence, a lost target, an interrupted run) is never an
-error: it is the ``status`` of the run (``sim.core.status.RunStatus``).
+error: it is the ``status`` of the run (``sim.core.status.RunStatus``). What is
+worth knowing but not wrong (a joint read as unlimited, a URDF that changed since
+a run, a completed run that tracked poorly) is a ``UamWarning``; the CLI prints
+each as one ``uam: warning:`` line and a run records its own in summary.json.
 """
 
 from __future__ import annotations
 
 __all__ = [
+    "UamWarning",
     "UamError",
     "UrdfError",
     "UnknownArmError",
@@ -35,7 +40,12 @@ __all__ = [
     "IKError",
     "VisionError",
     "RunFolderError",
+    "OutputError",
 ]
+
+
+class UamWarning(UserWarning):
+    """Something a user should know that is not an error (see the module docstring)."""
 
 
 class UamError(Exception):
@@ -87,3 +97,7 @@ class VisionError(InputError):
 
 class RunFolderError(UamError, ValueError):
     """A folder is not a uam run folder, or cannot be written."""
+
+
+class OutputError(UamError, OSError):
+    """An output file cannot be written (names the file and why, e.g. ``--html``, ``--save``)."""

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from sim.io.run_folder import check_writable_file
 from sim.studies.bench import (
     BATCH_SIZES,
     batch_markdown_table,
@@ -43,6 +44,7 @@ def register(sub) -> None:
 
 
 def _cmd_bench(args) -> int:
+    check_writable_file(args.out)  # before minutes of measuring
     controllers = None if not args.controllers else args.controllers.split(",")
     try:
         sizes = tuple(int(k) for k in args.batch_sizes.split(","))

@@ -8,10 +8,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from pathlib import Path
 
 from sim.cli import bench, compare, home, replay, reproduce, run, sweep
-from sim.io.run_folder import write_atomic
+from sim.io.run_folder import check_writable_file, write_atomic
 from uam_pin import UAM
 from uam_pin.errors import UamError
 
@@ -22,12 +23,14 @@ def _add_uam_options(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--vehicle",
         default="thesis",
-        help="vehicle: 'thesis' (Table 4.1), 'ibvs' (Table 3.2) or a URDF path (default: thesis)",
+        help="vehicle: 'thesis' (Table 4.1), 'ibvs' (Table 3.2), 'hexarotor' (heavy lift, "
+        "for z1) or a URDF path (default: thesis)",
     )
     p.add_argument(
         "--arm",
         default=None,
-        help="arm: thesis, flying_arm_2, so100, so101, z1, none, or a URDF path "
+        help="arm: thesis, flying_arm_2, so100, so101, z1 (on --vehicle hexarotor), none, or "
+        "a URDF path "
         "(default: the scenario's arm, the thesis 2-DOF arm)",
     )
     p.add_argument(
@@ -38,6 +41,8 @@ def _add_uam_options(p: argparse.ArgumentParser) -> None:
 
 
 def _cmd_model(args) -> int:
+    if args.save:
+        check_writable_file(args.save)  # before composing
     uam = UAM.load(
         vehicle=args.vehicle,
         arm=args.arm if args.arm is not None else "thesis",
@@ -83,14 +88,28 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run ``uam``; returns the exit code (errors print one clear line, exit 2)."""
+    """Run ``uam``; returns the exit code (errors print one clear line, exit 2).
+
+    Warnings meant for the user (``UserWarning`` and its subclasses, ``UamWarning``
+    among them) print as ``uam: warning: ...`` lines, not as Python's file:line form.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
-    try:
-        return int(args.func(args) or 0)
-    except UamError as exc:
-        print(f"uam: error: {exc}", file=sys.stderr)
-        return 2
+    with warnings.catch_warnings():
+        shown = warnings.showwarning
+
+        def show(message, category, filename, lineno, file=None, line=None):
+            if issubclass(category, UserWarning):
+                print(f"uam: warning: {message}", file=sys.stderr)
+            else:
+                shown(message, category, filename, lineno, file, line)
+
+        warnings.showwarning = show
+        try:
+            return int(args.func(args) or 0)
+        except UamError as exc:
+            print(f"uam: error: {exc}", file=sys.stderr)
+            return 2
 
 
 if __name__ == "__main__":

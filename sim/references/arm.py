@@ -32,7 +32,7 @@ from functools import partial
 import numpy as np
 
 from sim.references.vehicle import TABLE_4_4_TIMES
-from uam_pin.checks import vector
+from uam_pin.checks import joint_limits, vector
 from uam_pin.errors import ConfigError
 from uam_pin.jit import njit
 
@@ -432,8 +432,7 @@ def check_within_limits(
         ConfigError: naming the first joint and time where the profile is out of
             its limits, with the value and the limits.
     """
-    lower = _vec("lower", lower)
-    upper = _vec("upper", upper, lower.shape[0])
+    lower, upper = joint_limits(lower, upper, error=ConfigError)
     for t in np.asarray(t_grid, dtype=float).reshape(-1):
         alpha = np.asarray(aref(float(t))[0], dtype=float)
         if alpha.shape != lower.shape:
@@ -467,8 +466,7 @@ def generic_moving_arm(
     frequency ``omega0 (1 + 0.3 i)`` (distinct per joint, so the motion is not
     a single mode), phase ``i pi / 3``.
     """
-    lower = _vec("lower", lower)
-    upper = _vec("upper", upper, lower.shape[0])
+    lower, upper = joint_limits(lower, upper, error=ConfigError)
     c = _vec("center", center, lower.shape[0])
     room = np.minimum(c - lower, upper - c) - margin
     amp = np.clip(room, 0.0, max_amplitude)

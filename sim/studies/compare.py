@@ -67,28 +67,32 @@ import csv
 import io
 import math
 import os
+import signal
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
 from datetime import UTC, datetime
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
 
 from controllers import CONTROLLERS, controller_class
+from sim.app.flights import flight_for
 from sim.app.run import execute, execute_batch, resolve_config
+from sim.app.signals import stop_on_signals
 from sim.core.disturbances import DISTURBANCE_KINDS
 from sim.core.status import RunStatus
 from sim.io.plots import pyplot, save_figure
 from sim.io.run_folder import prepare_out_dir, write_atomic
-from sim.scenarios.build import build
 from sim.scenarios.config import RunConfig
+from sim.scenarios.ibvs import IBVS_SCENARIOS
 from sim.scenarios.registry import scenario_config
 from sim.studies.status import CaseStatus
-from uam_pin.errors import ConfigError, UamError
+from sim.studies.workers import STOP_GRACE_S, local_pool, signal_workers
+from uam_pin.errors import ConfigError, UamError, UamWarning
 
 __all__ = [
     "DEFAULT_SCENARIO",
@@ -166,6 +170,8 @@ class Comparison:
     duration: float
     cases: list[CaseResult]
     files: list[Path]
+    #: the signal that stopped it (SIGINT 2, SIGTERM 15), 0 if none.
+    signum: int = 0
 
 
 def _split_names(controllers: str | Sequence[str] | None) -> list[str]:
@@ -216,7 +222,7 @@ def _plan(scenario: str, names: list[str], overrides: dict, sets: dict | None = 
         case_sets = _merge(sets or {}, (per_controller or {}).get(name, {}))
         cfg = resolve_config(scenario, {**overrides, "controller": name}, None, case_sets)
         try:
-            build(cfg)  # cheap (no simulation, no output); bad inputs raise here
+            flight_for(cfg)  # what `uam run` refuses up front is refused here, before output
         except UamError:
             raise
         except Exception as exc:  # noqa: BLE001 - a controller under construction
@@ -240,7 +246,10 @@ def _run_batch(cfg_data: list[dict], out_dirs: list[str], plots: bool, replay: b
     started = time.perf_counter()
     try:
         cfgs = [RunConfig.from_dict(d, "compare") for d in cfg_data]
-        outcomes = execute_batch(cfgs, [Path(o) for o in out_dirs], plots=plots, replay=replay)
+        with warnings.catch_warnings():  # they stay in each run's summary.json
+            warnings.simplefilter("ignore", UamWarning)
+            outcomes = execute_batch(cfgs, [Path(o) for o in out_dirs], plots=plots,
+                                     replay=replay)  # fmt: skip
     except KeyboardInterrupt:
         return [{"status": RunStatus.INTERRUPTED, "reason": "interrupted before the run started",
                  "out_dir": None, "metrics": {}, "wall_time_s": time.perf_counter() - started,
@@ -262,7 +271,9 @@ def _run_batch(cfg_data: list[dict], out_dirs: list[str], plots: bool, replay: b
 def _run_case_inner(cfg_data: dict, out_dir: str, plots: bool, replay: bool, started) -> dict:
     try:
         cfg = RunConfig.from_dict(cfg_data, "compare")
-        outcome = execute(cfg, Path(out_dir), plots=plots, replay=replay, progress=False)
+        with warnings.catch_warnings():  # they stay in each run's summary.json
+            warnings.simplefilter("ignore", UamWarning)
+            outcome = execute(cfg, Path(out_dir), plots=plots, replay=replay, progress=False)
     except KeyboardInterrupt:
         return {"status": RunStatus.INTERRUPTED, "reason": "interrupted before the run started",
                 "out_dir": None, "metrics": {}, "wall_time_s": time.perf_counter() - started}
@@ -337,6 +348,12 @@ def run_comparison(
     if "controller" in shared:
         raise ConfigError("overrides: 'controller' is what a comparison varies; use controllers=")
     scenario_defaults = scenario_config(scenario)  # an unknown scenario raises here
+    if scenario in IBVS_SCENARIOS:
+        raise ConfigError(
+            f"scenario: {scenario} is flown only by the image-based controller of Ch. 3; "
+            "uam compare runs state-feedback controllers: pick another scenario "
+            "(see `uam scenarios`)"
+        )
     if disturbance == "scenario":
         disturbance = scenario_defaults.get("disturbance", "none")
     shared.update({"disturbance": disturbance})
@@ -362,11 +379,10 @@ def run_comparison(
     )
     for r in cases.values():
         say(f"  {r.controller}: {r.status} ({r.reason})")
-    if runnable:
-        _run_all(runnable, out, jobs, plots, replay, cases, say)
+    signum = _run_all(runnable, out, jobs, plots, replay, cases, say) if runnable else 0
     ordered = [cases[n] for n in names]
     dur = float(runnable[0]["duration"]) if runnable else float(duration or float("nan"))
-    comparison = Comparison(out, scenario, disturbance, dur, ordered, [])
+    comparison = Comparison(out, scenario, disturbance, dur, ordered, [], signum=signum)
     write_atomic(out / "comparison.csv", _csv_text(ordered))
     comparison.files.append(out / "comparison.csv")
     plot_error = ""
@@ -385,8 +401,12 @@ def _run_all(runnable, out: Path, jobs: int, plots: bool, replay: bool, cases: d
     """Run the cases as ``jobs`` batches in as many spawned processes; fill ``cases`` as
     the batches finish.
 
-    On Ctrl-C (which the workers receive too: their runs end as "interrupted" with
-    valid folders) the running batches are collected.
+    On SIGINT or SIGTERM (``sim.app.signals``) the running batches are asked to stop
+    (their runs end "interrupted" with valid folders) and collected; the workers end
+    with the driver (``sim.studies.workers``).
+
+    Returns:
+        The signal that stopped the comparison, 0 if none.
     """
     total = len(runnable)
     finished: list[str] = []
@@ -409,29 +429,37 @@ def _run_all(runnable, out: Path, jobs: int, plots: bool, replay: bool, cases: d
                 f"(batch of {len(names)}, {res['wall_time_s']:.1f} s)")  # fmt: skip
 
     batches = [b for b in (list(runnable)[i::jobs] for i in range(jobs)) if b]
-    with ProcessPoolExecutor(max_workers=len(batches), mp_context=get_context("spawn")) as pool:
-        futures = {}
-        for batch in batches:
-            fut = pool.submit(_run_batch, [dict(c) for c in batch],
-                              [str(out / c["controller"]) for c in batch], plots, replay)
-            futures[fut] = [c["controller"] for c in batch]
-        running = set(futures)
+    with stop_on_signals() as stop:
+        pool, pids = local_pool(len(batches), method="spawn")
+        futures: dict = {}
         try:
-            while running:
-                done, running = wait(running, return_when=FIRST_COMPLETED)
+            for batch in batches:
+                fut = pool.submit(_run_batch, [dict(c) for c in batch],
+                                  [str(out / c["controller"]) for c in batch], plots, replay)
+                futures[fut] = [c["controller"] for c in batch]
+            running = set(futures)
+            while running and not stop:
+                done, running = wait(running, timeout=0.25, return_when=FIRST_COMPLETED)
                 for fut in done:
                     record(fut, futures[fut])
-        except KeyboardInterrupt:
-            say("  interrupted: collecting the running batches")
-            for fut, names in futures.items():
-                if names[0] not in cases and not fut.cancel():
-                    record(fut, names)
+            if stop:
+                say("  interrupted: collecting the running batches")
+                signal_workers(pids, signal.SIGINT)  # their runs end "interrupted"
+                done, late = wait(running, timeout=STOP_GRACE_S)
+                for fut in done:
+                    record(fut, futures[fut])
+                if late:
+                    signal_workers(pids, signal.SIGTERM)
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+        signum = stop.signum
     for cfg in runnable:
         name = cfg["controller"]
         if name not in cases:
             cases[name] = CaseResult(
                 name, RunStatus.INTERRUPTED, "the comparison was interrupted"
             )
+    return signum
 
 
 def _fmt(value) -> str:

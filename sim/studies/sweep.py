@@ -72,16 +72,18 @@ import hashlib
 import itertools
 import json
 import math
-import multiprocessing as mp
 import os
+import re
+import signal
 import socket
 import sys
 import tempfile
 import time
-import tomllib
 import traceback
+import warnings
 import zlib
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from collections.abc import Iterator
+from concurrent.futures import FIRST_COMPLETED, wait
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -90,13 +92,15 @@ import numpy as np
 from controllers import CONTROLLERS
 from sim.app.flights import StateFeedbackFlight, flight_for
 from sim.app.run import execute, execute_batch
+from sim.app.signals import stop_on_signals
 from sim.core.status import RunStatus
 from sim.io.run_folder import prepare_out_dir, write_atomic
-from sim.scenarios.config import DEFAULTS, RunConfig
+from sim.scenarios.config import DEFAULTS, RunConfig, read_toml_file
 from sim.scenarios.registry import SCENARIOS, scenario_config
 from sim.studies.status import ERROR_STATUSES, CaseStatus
 from sim.studies.sweep_report import write_outputs
-from uam_pin.errors import SweepSpecError, UamError
+from sim.studies.workers import STOP_GRACE_S, local_pool, signal_workers
+from uam_pin.errors import SweepSpecError, UamError, UamWarning
 
 __all__ = [
     "SweepSpec",
@@ -105,10 +109,13 @@ __all__ = [
     "load_spec",
     "parse_spec",
     "expand_cases",
+    "iter_cases",
     "run_case",
     "run_cases_batch",
     "pack_cases",
     "run_sweep",
+    "connect_scheduler",
+    "MAX_CASES",
     "DEFAULT_BATCH_SIZE",
 ]
 
@@ -196,6 +203,8 @@ class SweepResult:
     table: Path | None = None
     report: Path | None = None
     plots: list[Path] = field(default_factory=list)
+    #: the signal that stopped the sweep (0: none); its report is then not written.
+    signum: int = 0
 
     @property
     def throughput_cases_per_min(self) -> float:
@@ -214,6 +223,11 @@ class SweepResult:
 # ----------------------------------------------------------------------------- spec
 
 
+#: The most cases a spec may expand to.
+MAX_CASES = 1_000_000
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
 def load_spec(path: str | Path, base_overrides: dict | None = None) -> SweepSpec:
     """Read and validate a sweep spec file.
 
@@ -226,13 +240,7 @@ def load_spec(path: str | Path, base_overrides: dict | None = None) -> SweepSpec
         SweepSpecError: missing file, bad TOML, or a bad key (named in the message).
     """
     path = Path(path)
-    try:
-        with open(path, "rb") as fh:
-            data = tomllib.load(fh)
-    except FileNotFoundError as exc:
-        raise SweepSpecError(f"sweep spec {path} not found") from exc
-    except tomllib.TOMLDecodeError as exc:
-        raise SweepSpecError(f"{path}: not valid TOML ({exc})") from exc
+    data = read_toml_file(path, "sweep spec", SweepSpecError)
     if base_overrides:
         data.setdefault("base", {})
         if isinstance(data["base"], dict):
@@ -282,6 +290,11 @@ def parse_spec(data: dict, source: str = "spec") -> SweepSpec:
     name = sweep.get("name", Path(source).stem)
     if not isinstance(name, str):
         raise err(f"sweep.name: expected a string, got {name!r}")
+    if not _NAME.fullmatch(name) or ".." in name:
+        raise err(
+            f"sweep.name: {name!r} names the folder runs/sweep-<name>: use letters, digits, "
+            "'.', '_' and '-' only (no '/', no '..')"
+        )
 
     base = _check_base(_table(data, "base", err), "base", err)
     grid = _check_grid(_table(data, "grid", err), "grid", err)
@@ -313,6 +326,23 @@ def parse_spec(data: dict, source: str = "spec") -> SweepSpec:
     both = set(grid) & set(rand)
     if both:
         raise err(f"{sorted(both)}: an axis is either in [grid] or in [random], not both")
+    for cname in controllers:  # the base of each controller is a valid run config
+        pc = per_controller.get(cname, {"base": {}})
+        data = _deep_merge(_deep_merge(scenario_config(scenario), base), pc["base"])
+        try:
+            RunConfig.from_dict({**data, "controller": cname}, f"[base] of {cname}")
+        except UamError as exc:
+            raise err(str(exc)) from exc
+    n_cases = sum(
+        math.prod(len(v) for v in {**grid, **per_controller.get(c, {}).get("grid", {})}.values())
+        * samples
+        for c in controllers
+    )
+    if n_cases > MAX_CASES:
+        raise err(
+            f"{n_cases} cases ({len(controllers)} controller(s), {samples} sample(s) per grid "
+            f"point) is more than {MAX_CASES}; lower sweep.samples or the grid"
+        )
     return SweepSpec(
         name,
         scenario,
@@ -477,8 +507,12 @@ def _case_id(controller: str, config_data: dict) -> str:
 
 def expand_cases(spec: SweepSpec) -> list[Case]:
     """Every case of ``spec``, in a deterministic order (see the module docstring)."""
+    return list(iter_cases(spec))
 
-    cases: list[Case] = []
+
+def iter_cases(spec: SweepSpec) -> Iterator[Case]:
+    """The cases of :func:`expand_cases`, one at a time (``--dry-run`` prints as it goes)."""
+    index = 0
     for controller in spec.controllers:
         pc = spec.per_controller.get(controller, {"base": {}, "grid": {}, "random": {}})
         grid = {**spec.grid, **pc["grid"]}
@@ -501,18 +535,16 @@ def expand_cases(spec: SweepSpec) -> list[Case]:
                 for key, value in params.items():
                     _apply(config_data, key, value)
                 config_data["seed"] = seed
-                cases.append(
-                    Case(
-                        len(cases),
-                        _case_id(controller, config_data),
-                        controller,
-                        sample,
-                        seed,
-                        params,
-                        config_data,
-                    )
+                yield Case(
+                    index,
+                    _case_id(controller, config_data),
+                    controller,
+                    sample,
+                    seed,
+                    params,
+                    config_data,
                 )
-    return cases
+                index += 1
 
 
 # ----------------------------------------------------------------------------- one case
@@ -546,7 +578,11 @@ def run_case(case: Case, cases_dir: str, keep_runs: bool = True) -> dict:
         else:
             tmp = tempfile.TemporaryDirectory(prefix="uam-case-")
             out = Path(tmp.name)
-        outcome = execute(cfg, out, plots=False, replay=False, progress=False)
+        # force: the case folder is the sweep's own (a retried error case holds case.json);
+        # a case's warnings stay in its summary.json, not one stderr line per case
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", UamWarning)
+            outcome = execute(cfg, out, plots=False, replay=False, progress=False, force=True)
         record.update(
             status=outcome.status, reason=outcome.reason, metrics=_clean_metrics(outcome.metrics)
         )
@@ -597,7 +633,9 @@ def run_cases_batch(cases: list[Case], cases_dir: str, keep_runs: bool = True) -
                 # --no-run-folders: the engine's flights write nothing at all (IBVS
                 # ones still run alone into the temporary folder)
                 write = keep_runs or not all(isinstance(p, StateFeedbackFlight) for p in plans)
-                outcomes = execute_batch(cfgs, outs, plans=plans, write=write)
+                with warnings.catch_warnings():  # they stay in each run's summary.json
+                    warnings.simplefilter("ignore", UamWarning)
+                    outcomes = execute_batch(cfgs, outs, plans=plans, write=write)
             except Exception:  # noqa: BLE001 - find the case that fails: each alone
                 outcomes = None
             for n, j in enumerate(todo):
@@ -692,15 +730,10 @@ def _save_record(out_dir: Path, record: dict) -> None:
 
 
 def _local_executor(workers: int):
-
-    method = "forkserver" if "forkserver" in mp.get_all_start_methods() else "spawn"
-    ctx = mp.get_context(method)
-    if method == "forkserver":
-        # Workers fork from a server that imported the simulator once (~2.5 s saved each).
-        ctx.set_forkserver_preload(
-            ["sim.studies.sweep", "sim.app.run", "sim.scenarios.build", "controllers"]
-        )
-    return ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    """(pool, worker pids) of the local forkserver workers (``sim.studies.workers``)."""
+    return local_pool(
+        workers, ["sim.studies.sweep", "sim.app.run", "sim.scenarios.build", "controllers"]
+    )
 
 
 def run_sweep(
@@ -740,7 +773,18 @@ def run_sweep(
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:
         raise SweepSpecError(f"--batch-size: a whole number >= 1, got {batch_size!r}")
 
-    out_dir = prepare_out_dir(Path(out_dir))
+    client = connect_scheduler(scheduler) if isinstance(scheduler, str) else scheduler
+    try:
+        return _run_sweep(spec, Path(out_dir), workers, client, progress, retry_failed,
+                          keep_runs, report, batch_size)  # fmt: skip
+    finally:
+        if isinstance(scheduler, str):
+            client.close()
+
+
+def _run_sweep(spec, out_dir, workers, client, progress, retry_failed, keep_runs, report,
+               batch_size):  # fmt: skip
+    out_dir = prepare_out_dir(out_dir)
     cases = expand_cases(spec)
     (out_dir / "cases").mkdir(exist_ok=True)
     _write_spec_copy(spec, out_dir, len(cases))
@@ -748,6 +792,8 @@ def run_sweep(
     todo: list[Case] = []
     for case in cases:
         rec = _load_record(_record_path(out_dir, case), case)
+        if rec is not None and rec["status"] == RunStatus.INTERRUPTED:
+            rec = None  # recorded by an older version: it did not run to its end
         if rec is not None and not (retry_failed and rec["status"] in ERROR_STATUSES):
             records[case.index] = rec
         else:
@@ -779,26 +825,31 @@ def run_sweep(
         failures = sum(1 for r in records.values() if not r["success"])
         bar.set_postfix(fail=failures, refresh=False)
 
-    try:
-        batches = pack_cases(todo, batch_size)
-        if not todo:
-            pass  # everything already recorded
-        elif scheduler is not None:
-            _run_dask(batches, cases_dir, keep_runs, scheduler, done)
-        elif workers == 0:
-            for batch in batches:
-                for rec in run_cases_batch(batch, cases_dir, keep_runs):
-                    done(rec)
-        else:
-            _run_pool(batches, cases_dir, keep_runs, workers, done)
-    finally:
-        bar.close()
+    with stop_on_signals() as stop:
+        try:
+            batches = pack_cases(todo, batch_size)
+            if not todo:
+                pass  # everything already recorded
+            elif client is not None:
+                _run_dask(batches, cases_dir, keep_runs, client, done, stop)
+            elif workers == 0:
+                for batch in batches:
+                    if stop:
+                        break
+                    for rec in run_cases_batch(batch, cases_dir, keep_runs):
+                        done(rec, persist=rec["status"] != RunStatus.INTERRUPTED)
+            else:
+                _run_pool(batches, cases_dir, keep_runs, workers, done, stop)
+        finally:
+            bar.close()
+        signum = stop.signum
     wall = time.perf_counter() - started
     ordered = [records[c.index] for c in cases if c.index in records]
     result = SweepResult(
         out_dir, ordered, len(todo), skipped, wall, first[0] if first else float("nan")
     )
-    if report:
+    result.signum = signum
+    if report and not signum:
 
         result.table, result.plots, result.report = write_outputs(spec, ordered, out_dir, result)
     return result
@@ -827,64 +878,94 @@ def _lost(case: Case, exc: BaseException) -> dict:
     return record
 
 
-def _run_pool(batches: list[list[Case]], cases_dir: str, keep_runs: bool, workers: int,
-              done) -> None:  # fmt: skip
-
-    with _local_executor(workers) as pool:
-        futures = {pool.submit(run_cases_batch, batch, cases_dir, keep_runs): batch
-                   for batch in batches}  # fmt: skip
-        try:
-            for fut in as_completed(futures):
-                try:
-                    records = fut.result()
-                except Exception as exc:  # noqa: BLE001 - a dead worker: not recorded, rerun
-                    records = [_lost(case, exc) for case in futures[fut]]
-                    for rec in records:
-                        done(rec, persist=False)
-                    continue
-                for rec in records:
-                    done(rec)
-        except KeyboardInterrupt:
-            for fut in futures:
-                fut.cancel()
-            raise
+#: How long ``uam sweep --scheduler`` waits for the scheduler to answer [s].
+SCHEDULER_TIMEOUT_S = 10.0
 
 
-def _run_dask(batches: list[list[Case]], cases_dir: str, keep_runs: bool, scheduler,
-              done) -> None:  # fmt: skip
-    from distributed import Client, as_completed
-
-    own = not isinstance(scheduler, Client)
-    client = Client(scheduler) if own else scheduler
+def _run_pool(batches: list[list[Case]], cases_dir: str, keep_runs: bool, workers: int, done,
+              stop) -> None:  # fmt: skip
+    """The batches on a local pool. On a stop request: queued batches are cancelled, the
+    running ones are asked to stop (SIGINT, which an idle worker ignores) and their
+    records collected, the completed ones recorded."""
+    pool, pids = _local_executor(workers)
+    futures = {pool.submit(run_cases_batch, batch, cases_dir, keep_runs): batch
+               for batch in batches}  # fmt: skip
+    pending = set(futures)
     try:
-        futures = {}
-        for batch in batches:
-            fut = client.submit(
-                run_cases_batch,
-                batch,
-                cases_dir,
-                keep_runs,
-                pure=False,
-                key=f"uam-batch-{batch[0].case_id}-{len(batch)}-{time.time_ns()}",
-            )
-            futures[fut.key] = (fut, batch)
-        try:
-            for fut in as_completed([f for f, _ in futures.values()]):
-                batch = futures[fut.key][1]
-                try:
-                    records = fut.result()
-                except Exception as exc:  # noqa: BLE001 - KilledWorker etc.: rerun next time
-                    for case in batch:
-                        done(_lost(case, exc), persist=False)
-                    continue
-                for rec in records:
-                    done(rec)
-        except KeyboardInterrupt:
-            client.cancel([f for f, _ in futures.values()])
-            raise
+        while pending and not stop:
+            finished, pending = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                _collect(fut, futures[fut], done)
+        if pending:  # stopped: cancel the queue, stop the running batches, collect them
+            running = {fut for fut in pending if not fut.cancel()}
+            signal_workers(pids, signal.SIGINT)
+            finished, late = wait(running, timeout=STOP_GRACE_S)
+            for fut in finished:
+                _collect(fut, futures[fut], done)
+            if late:
+                signal_workers(pids, signal.SIGTERM)
     finally:
-        if own:
-            client.close()
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _collect(fut, batch: list[Case], done) -> None:
+    """Record a finished batch: an interrupted case is not persisted (rerun next time)."""
+    try:
+        records = fut.result()
+    except Exception as exc:  # noqa: BLE001 - a dead worker: not recorded, rerun
+        for case in batch:
+            done(_lost(case, exc), persist=False)
+        return
+    for rec in records:
+        done(rec, persist=rec["status"] != RunStatus.INTERRUPTED)
+
+
+def connect_scheduler(address: str, timeout_s: float = SCHEDULER_TIMEOUT_S):
+    """A ``distributed.Client`` of ``address``, or one clear error after ``timeout_s``.
+
+    Raises:
+        SweepSpecError: no scheduler answered (names the address and the wait).
+    """
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=timeout_s)
+    except (OSError, TimeoutError, ValueError, TypeError) as exc:
+        raise SweepSpecError(
+            f"--scheduler {address}: no Dask scheduler answered within {timeout_s:g} s "
+            f"({exc}); check the address and that `dask scheduler` runs there"
+        ) from exc
+
+
+def _run_dask(batches: list[list[Case]], cases_dir: str, keep_runs: bool, client, done,
+              stop) -> None:  # fmt: skip
+    """The batches as Dask tasks. On a stop request the tasks left are cancelled."""
+    from distributed import wait as dask_wait
+
+    futures = {}
+    for batch in batches:
+        fut = client.submit(
+            run_cases_batch,
+            batch,
+            cases_dir,
+            keep_runs,
+            pure=False,
+            key=f"uam-batch-{batch[0].case_id}-{len(batch)}-{time.time_ns()}",
+        )
+        futures[fut.key] = (fut, batch)
+    pending = [f for f, _ in futures.values()]
+    try:
+        while pending and not stop:
+            try:
+                result = dask_wait(pending, timeout=0.25, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                continue
+            for fut in result.done:
+                _collect(fut, futures[fut.key][1], done)
+            pending = list(result.not_done)
+    finally:
+        if pending:
+            client.cancel(pending)
 
 
 def _write_spec_copy(spec: SweepSpec, out_dir: Path, n_cases: int) -> None:
