@@ -199,15 +199,21 @@ def test_the_meshcat_bridge_of_uam_replay_ends_with_it(run_dir, signum, code):
     ids=["SIGINT", "SIGTERM"],
 )
 def test_a_signal_while_uam_imports_is_one_line(tmp_path, signum, line):
-    """0.3 s after the start `uam` is importing its libraries (about 1.5 s); before,
-    Ctrl-C there printed a KeyboardInterrupt traceback."""
-    out = tmp_path / "run"
-    proc = _uam("run", "hover", "--out", str(out), "--quiet")
-    time.sleep(0.3)
-    proc.send_signal(signum)
-    _, err = proc.communicate(timeout=60)
-    assert not out.exists(), "the signal came after the imports: raise nothing, retry"
-    assert (proc.returncode, err) == (128 + signum, line)
+    """0.1-0.5 s after the start `uam` is importing its libraries (about 1.5 s); before,
+    Ctrl-C there printed a KeyboardInterrupt traceback. A signal that lands before Python
+    runs (killed by it) or after the imports (a run folder exists) missed the window: the
+    next delay is tried."""
+    for attempt, delay in enumerate((0.3, 0.2, 0.5, 0.1, 0.4)):
+        out = tmp_path / f"run{attempt}"
+        proc = _uam("run", "hover", "--out", str(out), "--quiet")
+        time.sleep(delay)
+        proc.send_signal(signum)
+        _, err = proc.communicate(timeout=60)
+        if out.exists() or proc.returncode == -signum:
+            continue
+        assert (proc.returncode, err) == (128 + signum, line)
+        return
+    pytest.fail("no signal landed while uam imported (the machine too loaded?)")
 
 
 def test_ctrl_c_while_the_plots_are_written_keeps_a_valid_summary(tmp_path):
