@@ -3,13 +3,16 @@
 ``run_loop(system, timing)`` is the only time-stepping loop of the project. A
 *system* is a plant with its controllers, actuators and recorder for K vehicles
 (``sim.plants.uam.UamClosedLoop`` on the Pinocchio multibody plant,
+``sim.plants.ibvs.IbvsClosedLoop`` for the IBVS vehicle with its camera,
 ``sim.plants.rigid.RigidClosedLoop`` on the rigid body of the proofs); the loop
 decides *when* things happen, the system *how*:
 
     for k in 0..n_steps:                          t = k dt
         system.events(k, t)                       payload grasp / release
         control step (k % ctrl_every == 0, or every step in continuous mode):
-            system.control(t, update = k < n_steps)
+            codes = system.control(t, update = k < n_steps)
+            a vehicle with a code != 0 ends here (a sensor lost its target: the IBVS
+            camera); codes is None: none
         record step (k % out_every == 0): system.record(t)
         k == n_steps: done
         a stop request (``STOP``, set by a signal handler): every running vehicle ->
@@ -23,6 +26,8 @@ and at the end ``system.final_codes()`` on the last state. ``system.active`` (K,
 bool is the one mask every kernel reads. Sampled controllers (zero-order hold at
 ``control_dt``, states stepped by forward Euler at that rate) and continuous ones
 (states inside the RK4) differ only inside ``system.control`` and ``system.step``.
+A frozen vehicle's status is ``system.status_of(code)`` when the system has it
+(``RunStatus.DIVERGED`` otherwise), its reason ``system.reason(j, code)``.
 
 The body above is written once, in :class:`Stepper`: ``run_loop`` advances it over the
 whole grid, a learning environment (``sim.gym``) n steps at a time with its inputs
@@ -98,6 +103,7 @@ class Stepper:
         self.stop_reason = ""
         self.wall_time_s = 0.0
         self._events = system.events if getattr(system, "has_events", True) else None
+        self._status_of = getattr(system, "status_of", None)
         self._report_every = max(1, timing.n_steps // 100)
 
     @property
@@ -106,13 +112,15 @@ class Stepper:
         return self.k > self.timing.n_steps or bool(self.stop_reason) or not self.active.any()
 
     def freeze(self, codes, when: float, at_step: int) -> None:
-        """Vehicles with a divergence code != 0 stop: frozen, marked diverged, timed."""
-        system, active = self.system, self.active
+        """Vehicles with a code != 0 stop: frozen, marked (diverged, or
+        ``system.status_of(code)``), timed."""
+        system, active, status_of = self.system, self.active, self._status_of
         for j in np.flatnonzero(codes).tolist():
             if active[j]:
                 active[j] = False
-                self.status[j] = RunStatus.DIVERGED
-                self.reason[j] = f"{system.reason(j, int(codes[j]))} at t = {when:.3f} s"
+                code = int(codes[j])
+                self.status[j] = RunStatus.DIVERGED if status_of is None else status_of(code)
+                self.reason[j] = f"{system.reason(j, code)} at t = {when:.3f} s"
                 self.t_end[j], self.steps[j] = when, at_step
 
     def advance(self, n_steps: int | None = None) -> None:
@@ -133,7 +141,12 @@ class Stepper:
                 if events is not None:
                     events(k, t)
                 if continuous or k % ce == 0:
-                    system.control(t, k < n)
+                    codes = system.control(t, k < n)
+                    if codes is not None:  # a sensor's vehicle ends here
+                        self.freeze(codes, t, k)
+                        if not active.any():
+                            k = end
+                            break
                 if oe and k % oe == 0:
                     system.record(t)
                     if live is not None:

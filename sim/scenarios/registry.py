@@ -15,7 +15,8 @@ Each entry is a partial config merged over ``sim.scenarios.config.DEFAULTS``. So
   exact focal length, the only setting in which every Sec. 3.3 bound holds; ``-printed``
   with the Table 3.1 noise and the +20 % focal error) or a line with a 30 deg turn
   (Sec. 3.4), flown by the image-based controller; defined in ``sim.scenarios.ibvs``,
-  flown by ``sim.vision.closed_loop``.
+  flown on the engine by ``sim.scenarios.ibvs_build`` (``sim.plants.ibvs``: the camera
+  a sensor).
 - ``pick-and-place``: Table 4.4 to 90 s (the last row starts at 80 s), with the
   cube of Table 4.2 picked on table 1 at 29 s and released on table 2 at 70 s
   ("Extending" at 67 s read as "Extended"); tables placed by ``sim.scenarios.pick_place``.
