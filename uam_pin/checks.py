@@ -15,7 +15,7 @@ import numpy as np
 
 from uam_pin.errors import InputError, UamError
 
-__all__ = ["vector", "positive"]
+__all__ = ["vector", "positive", "joint_limits"]
 
 
 def vector(
@@ -64,3 +64,33 @@ def positive(name: str, value, *, error: type[UamError] = InputError) -> float:
     if not math.isfinite(out) or out <= 0.0:
         raise error(f"{name}: expected a finite positive number, got {value!r}")
     return out
+
+
+def joint_limits(
+    lower, upper, *, error: type[UamError] = InputError
+) -> tuple[np.ndarray, np.ndarray]:
+    """Joint limits [rad or m] as two (n,) float arrays with lower < upper per joint.
+
+    An infinite bound is an unlimited side (``uam_pin.UAM`` gives unbounded joints
+    (-inf, inf); see ``uam_pin.compose``); NaN is refused.
+
+    Raises:
+        error: not 1-D numbers of one length, a NaN, or upper <= lower (names the joint).
+    """
+    try:
+        lo = np.atleast_1d(np.asarray(lower, dtype=float))
+        hi = np.atleast_1d(np.asarray(upper, dtype=float))
+    except (TypeError, ValueError) as exc:
+        raise error(f"joint limits: expected numbers, got {lower!r} .. {upper!r}") from exc
+    if lo.ndim != 1 or hi.shape != lo.shape:
+        raise error(f"joint limits: expected two (n,) arrays, got shapes {lo.shape}, {hi.shape}")
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
+        raise error(f"joint limits: NaN in {lo} .. {hi}")
+    bad = np.nonzero(~(hi > lo))[0]
+    if bad.size:
+        i = int(bad[0])
+        raise error(
+            f"joint limits: joint {i} has upper {hi[i]:g} <= lower {lo[i]:g}; a movable "
+            "joint needs lower < upper (uam_pin reads URDF limits [0, 0] as unlimited)"
+        )
+    return lo, hi

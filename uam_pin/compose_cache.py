@@ -25,7 +25,7 @@ from pathlib import Path
 
 __all__ = ["compose_cached", "cache_dir", "cache_key"]
 
-_VERSION = "1"
+_VERSION = "2"  # 2: ComposedUrdf.unlimited_joints
 _HERE = Path(__file__).resolve().parent
 _MESH_RE = re.compile(r'filename="([^"]+)"')
 
@@ -121,6 +121,7 @@ def compose_cached(vehicle_path: Path, arm, mount_xyz=None, mount_rpy=None):
 
 def _from_json(data: dict):
     from uam_pin.compose import ComposedUrdf
+    from uam_pin.errors import UamWarning
 
     composed = ComposedUrdf(
         text=data["text"],
@@ -130,11 +131,13 @@ def _from_json(data: dict):
         package_dirs=tuple(data["package_dirs"]),
         missing_meshes=tuple(data["missing_meshes"]),
         vehicle_mass=float(data["vehicle_mass"]),
+        unlimited_joints=tuple((str(n), str(r)) for n, r in data["unlimited_joints"]),
     )
     if composed.missing_meshes:  # the same warning as a fresh composition
         warnings.warn(
             "missing meshes, replaced by primitives in views (dynamics unaffected):\n  "
             + "\n  ".join(composed.missing_meshes),
+            UamWarning,
             stacklevel=4,
         )
     return composed

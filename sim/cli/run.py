@@ -9,8 +9,10 @@ from pathlib import Path
 
 from controllers import CONTROLLERS
 from sim.app.run import default_out_dir, execute, resolve_config
+from sim.core.disturbances import DISTURBANCE_HELP
 from sim.core.status import RunStatus
 from sim.io.run_folder import load_run
+from sim.scenarios.keys import config_keys, format_keys
 from sim.scenarios.registry import scenario_lines
 from sim.studies.seeded_batch import check_batch_size, run_seeded_batch
 from sim.viz.live import LiveView
@@ -53,9 +55,14 @@ def _register_run(sub) -> None:
     )
     p.add_argument(
         "--arm",
-        help="arm: thesis, flying_arm_2, so100, so101, z1, none, or a URDF path (default: thesis)",
+        help="arm: thesis, flying_arm_2, so100, so101, z1 (on --vehicle hexarotor), none, or "
+        "a URDF path (default: thesis)",
     )
-    p.add_argument("--vehicle", help="vehicle: thesis, ibvs or a URDF path (default: thesis)")
+    p.add_argument(
+        "--vehicle",
+        help="vehicle: thesis, ibvs, hexarotor (heavy lift, for z1) or a URDF path with its "
+        "rotor .toml (default: thesis)",
+    )
     p.add_argument("--duration", type=float, help="simulated time [s] (default: the scenario's)")
     p.add_argument("--dt", type=float, help="physics step [s] (default: 0.001)")
     p.add_argument("--control-dt", type=float, help="controller period [s] (default: 0.001)")
@@ -65,11 +72,21 @@ def _register_run(sub) -> None:
         help="controller execution (default: sampled, zero-order hold)",
     )
     p.add_argument("--integrator", choices=("rk4", "euler"), help="default: rk4")
-    p.add_argument("--disturbance", help="none, ch4, ch5, eq4.29, eq4.30, eq4.29+4.30")
+    p.add_argument(
+        "--disturbance",
+        help="; ".join(f"{name}: {what}" for name, what in DISTURBANCE_HELP.items())
+        + " (default: the scenario's)",
+    )
     p.add_argument(
         "--seed", type=int, help="random seed; with --batch the batch's seed (default: 0)"
     )
     p.add_argument("--out", help="run folder (default: runs/<scenario>-<controller>-<arm>-<time>)")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="write into an --out folder that exists and is not a run folder (an old run "
+        "folder is always replaced whole, without this)",
+    )
     p.add_argument("--config", help="TOML config file (e.g. a run's config.toml)")
     p.add_argument("--no-plots", action="store_true", help="skip plots/")
     p.add_argument("--no-replay", action="store_true", help="skip replay.html")
@@ -109,6 +126,12 @@ def _register_run(sub) -> None:
         "--replay", action="store_true", help="with --batch: write each case's replay.html"
     )
     p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--list-keys",
+        action="store_true",
+        help="list every --set key of this scenario and controller with its type, default "
+        "and unit, and exit",
+    )
     p.set_defaults(func=_cmd_run)
 
 
@@ -176,6 +199,9 @@ def _cmd_run(args) -> int:
     if args.batch is not None:
         return _cmd_run_batch(args, overrides)
     cfg = resolve_config(args.scenario, overrides, args.config, parse_sets(args.set))
+    if args.list_keys:
+        print(format_keys(config_keys(cfg)))
+        return 0
     live = None
     if args.live or args.live_fast:
 
@@ -188,6 +214,7 @@ def _cmd_run(args) -> int:
         replay=not args.no_replay,
         progress=not args.quiet,
         live=live,
+        force=args.force,
     )
     print(_summary_line(cfg, outcome))
     if outcome.signum:
@@ -242,6 +269,14 @@ def _cmd_show(args) -> int:
         f"  duration    {config.get('duration')} s, dt {config.get('dt')} s, "
         f"{config.get('mode')}, seed {config.get('seed')}"
     )
+    pending = summary.get("outputs_pending") or []
+    if pending:
+        print(
+            f"  missing     {', '.join(pending)}: not written (the run was stopped while "
+            f"writing them); `uam replay {args.dir} --html ...` writes a replay"
+        )
+    for note in summary.get("warnings") or []:
+        print(f"  warning     {note}")
     for key, value in sorted(summary.get("metrics", {}).items()):
         print(f"  {key:<36s} {value}")
     print(f"  samples     {arrays['t'].shape[0]}")

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from uam_pin.checks import vector
+from uam_pin.checks import joint_limits, vector
 from uam_pin.errors import ConfigError
 
 __all__ = ["safe_fixed_pose", "search_bounds"]
@@ -14,11 +14,9 @@ __all__ = ["safe_fixed_pose", "search_bounds"]
 
 def safe_fixed_pose(lower, upper, preferred=None, margin: float = 0.1) -> np.ndarray:
     """A pose strictly inside the limits: ``preferred`` (default zeros) clipped to
-    [lower + m, upper - m] with m = min(margin, 0.25 (upper - lower)) per joint."""
-    lower = vector("lower", lower, error=ConfigError, scalar=True)
-    upper = vector("upper", upper, lower.shape[0], error=ConfigError, scalar=True)
-    if np.any(upper <= lower):
-        raise ConfigError(f"joint limits: upper must exceed lower, got {lower} .. {upper}")
+    [lower + m, upper - m] with m = min(margin, 0.25 (upper - lower)) per joint
+    (an unlimited joint, limits +-inf, keeps ``preferred``)."""
+    lower, upper = joint_limits(lower, upper, error=ConfigError)
     m = np.minimum(margin, 0.25 * (upper - lower))
     pref = (
         np.zeros_like(lower)

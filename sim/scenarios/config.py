@@ -19,7 +19,7 @@ from controllers.backstepping_common import FULL_SIMULATOR_GAINS
 from uam_pin.checks import positive, vector
 from uam_pin.errors import ConfigError
 
-__all__ = ["DEFAULTS", "DISTURBANCE_CONSTANTS", "RunConfig", "load_config_file"]
+__all__ = ["DEFAULTS", "DISTURBANCE_CONSTANTS", "RunConfig", "load_config_file", "read_toml_file"]
 
 #: Every key a run config may have, with its default.
 DEFAULTS: dict[str, Any] = {
@@ -117,7 +117,28 @@ class RunConfig(dict):
         self["max_tilt_deg"] = positive(
             f"{source}: max_tilt_deg", self["max_tilt_deg"], error=ConfigError
         )
-        self["settle_time"] = float(self["settle_time"])
+        settle = self["settle_time"]
+        if isinstance(settle, bool) or not isinstance(settle, (int, float)) or not (
+            math.isfinite(settle) and settle >= 0.0
+        ):
+            raise ConfigError(
+                f"{source}: settle_time must be a number of seconds >= 0 (the start of the "
+                f"'after settle' metrics), got {settle!r}"
+            )
+        self["settle_time"] = float(settle)
+        for key in ("dt", "control_dt"):
+            if self[key] > self["duration"]:
+                raise ConfigError(
+                    f"{source}: {key} = {self[key]:g} s is longer than duration = "
+                    f"{self['duration']:g} s: not one step would be simulated; lower {key} "
+                    "or raise duration"
+                )
+        if self["duration"] * self["output_rate"] < 1.0:
+            raise ConfigError(
+                f"{source}: output_rate = {self['output_rate']:g} Hz records nothing after "
+                f"t = 0 in duration = {self['duration']:g} s; raise output_rate to at least "
+                f"{1.0 / self['duration']:g} Hz"
+            )
         if self["motor_time_constant"] != 0:
             self["motor_time_constant"] = positive(
                 f"{source}: motor_time_constant", self["motor_time_constant"], error=ConfigError
@@ -149,6 +170,11 @@ class RunConfig(dict):
             raise ConfigError(f"{source}: motor_time_constant needs mode = 'sampled'")
         if not isinstance(self["seed"], int) or isinstance(self["seed"], bool):
             raise ConfigError(f"{source}: seed must be an integer, got {self['seed']!r}")
+        if self["seed"] < 0:
+            raise ConfigError(
+                f"{source}: seed must be >= 0 (numpy's SeedSequence takes no negative "
+                f"seeds), got {self['seed']}"
+            )
         init = self["initial"]
         unknown = sorted(set(init) - {"p_ned", "v_ned", "eta", "omega_frd", "alpha"})
         if unknown:
@@ -195,11 +221,29 @@ def _tomlable(value):
 
 def load_config_file(path: str | Path) -> dict:
     """Read a TOML run config; errors name the file."""
+    return read_toml_file(path, "--config: file")
+
+
+def read_toml_file(path: str | Path, what: str, error: type[ConfigError] = ConfigError) -> dict:
+    """Read the TOML file ``path``: every failure is one ``error`` that names the file.
+
+    Args:
+        path: the file.
+        what: how a message names it, e.g. "--config: file" or "sweep spec".
+        error: the ConfigError subclass to raise.
+    """
     path = Path(path)
     try:
         with open(path, "rb") as fh:
             return tomllib.load(fh)
     except FileNotFoundError as exc:
-        raise ConfigError(f"--config: file {path} not found") from exc
+        raise error(f"{what} {path} not found") from exc
+    except IsADirectoryError as exc:
+        raise error(f"{what} {path} is a folder; give a .toml file") from exc
+    except OSError as exc:
+        raise error(f"{what} {path} cannot be read ({exc.strerror or exc})") from exc
+    except UnicodeDecodeError as exc:
+        raise error(f"{path}: not valid TOML (not UTF-8 text: {exc.reason} at byte "
+                    f"{exc.start})") from exc  # fmt: skip
     except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"{path}: not valid TOML ({exc})") from exc
+        raise error(f"{path}: not valid TOML ({exc})") from exc

@@ -65,6 +65,7 @@ from uam_pin.model import GRAVITY
 from uam_pin.types import STATE_ETA, STATE_P, STATE_R, STATE_SIZE, STATE_V
 
 __all__ = [
+    "recording_size",
     "PitchProfile",
     "IbvsScenario",
     "true_parameters",
@@ -226,6 +227,26 @@ def polyline_signed_distance(poly: np.ndarray, p: np.ndarray) -> float:
             sign = 1.0 if (d[0] * r[1] - d[1] * r[0]) >= 0.0 else -1.0
             best = (dist, sign * dist)
     return best[1]
+
+
+#: What a run returns at ``output_rate_hz`` (the module docstring): (name, columns) and
+#: the scalars per sample.
+_RESULT_VECTORS = (("q", 7), ("v", 6), ("p_ned", 3), ("eta", 3), ("features", 3),
+                   ("features_true", 3), ("eta_outer", 3), ("tau_frd", 3),
+                   ("footprint_ned", 12))  # fmt: skip
+_RESULT_SCALARS = ("est_e_h_hat", "est_v_h_hat", "est_D_h_hat", "est_e_l_hat",
+                   "est_v_l_hat", "est_D_l_hat", "v_h", "v_l", "f_T", "u", "phi_ref",
+                   "theta_ref", "psi_ref", "lateral_error", "height_error", "t", "D_h",
+                   "D_l")  # fmt: skip
+
+
+def recording_size(sc: IbvsScenario) -> tuple[int, int]:
+    """(samples, bytes) a run of scenario ``sc`` holds at once, about: its result arrays
+    and, while they are made, the engine's recording of the same samples (counted as
+    large again)."""
+    n_out = int(round(sc.duration * sc.output_rate_hz)) + 1
+    floats = sum(n for _, n in _RESULT_VECTORS) + len(_RESULT_SCALARS)
+    return n_out, 2 * 8 * floats * n_out
 
 
 def ibvs_signals(sc: IbvsScenario, arrays: dict, mu_star: float) -> dict[str, np.ndarray]:
