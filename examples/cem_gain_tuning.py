@@ -6,13 +6,15 @@ Plain numpy, no learning library: the vector env (``sim.gym``) flies 256 figure-
 episodes at once as ONE batch of the engine, each with its own gain set (the residual
 action mode with a zero residual: the controller alone flies, ``reset(options=
 {"controller_gains": [...]})`` gives every sub-env its gains). The cross-entropy
-method keeps a Gaussian over the log-gains, draws 256 gain sets an iteration, scores
-each by its episode return (``sim.gym.kernels``: 1 per step alive, minus the tracking
-errors; an episode that diverges loses the rest) and refits the Gaussian to the best
-10 %. Within an iteration every gain set flies the same random initial errors, initial
-estimates and disturbances (common random numbers: the ranking compares gains, not
-luck); each iteration draws new ones. The gains before and after are then compared on
-held-out seeds that the tuning never saw, one condition a sub-env. Prints the tracking
+method keeps a Gaussian over the log-gains, draws 64 gain sets an iteration, flies each
+on 4 episode draws (256 sub-envs), scores each by its mean episode return
+(``sim.gym.kernels``: 1 per step alive, minus the tracking errors; an episode that
+diverges loses the rest) and refits the Gaussian to the best 10 %. Within an iteration
+every gain set flies the same 4 random initial errors, initial estimates and
+disturbances (common random numbers: the ranking compares gains, not luck; with one
+draw only, the elite were gains that suit that draw, and the tuned gains lost on
+held-out seeds); each iteration draws new ones. The gains before and after are then
+compared on held-out seeds that the tuning never saw, one condition a sub-env. Prints the tracking
 error before and after and plots the learning curve (``OUT/learning_curve.png``).
 """
 
@@ -74,9 +76,11 @@ def evaluate(envs: UamVectorEnv, gain_sets: list[dict], seed, steps: int) -> dic
 
 
 def tune(iterations: int = 8, num_envs: int = 256, episode_s: float = 10.0, seed: int = 0,
-         elite_frac: float = 0.1, sigma0: float = 0.5, log=print) -> dict:  # fmt: skip
-    """The cross-entropy method (module docstring). Returns the initial and tuned gains,
-    the learning curve and the held-out comparison."""
+         elite_frac: float = 0.1, sigma0: float = 0.5, conditions: int = 4,
+         log=print) -> dict:  # fmt: skip
+    """The cross-entropy method (module docstring): num_envs / conditions gain sets an
+    iteration, each scored by its mean return over the same ``conditions`` episode draws.
+    Returns the initial and tuned gains, the learning curve and the held-out comparison."""
     rng = np.random.default_rng(seed)
     envs = UamVectorEnv(num_envs, "Figure8", action_mode="residual")
     steps = int(round(episode_s / envs.batch.env_dt))
@@ -84,20 +88,28 @@ def tune(iterations: int = 8, num_envs: int = 256, episode_s: float = 10.0, seed
     g0 = initial_gains()
     mean = np.log([g0[k] for k in TUNED])
     std = np.full(len(TUNED), sigma0)
-    n_elite = max(2, int(round(elite_frac * num_envs)))
+    n_sets = max(2, num_envs // conditions)  # gain sets an iteration, each on `conditions`
+    n_elite = max(2, int(round(elite_frac * n_sets)))
     curve = []
     started = time.perf_counter()
     for it in range(iterations):
-        samples = mean + std * rng.standard_normal((num_envs, len(TUNED)))
+        samples = mean + std * rng.standard_normal((n_sets, len(TUNED)))
         samples[0] = mean  # the present mean is always among them
-        condition = [1000 * it + seed] * num_envs  # the same episode draws for every gain set
-        res = evaluate(envs, [gains_of(from_log(s)) for s in samples], condition, steps)
-        order = np.argsort(-res["return"])
+        # sub-env j: gain set j // conditions on condition j % conditions; every gain set
+        # flies the same episode draws (common random numbers), several of them, so that
+        # the ranking does not reward gains that suit one draw only
+        draws = [1000 * (conditions * it + j % conditions) + seed for j in range(num_envs)]
+        sets = [gains_of(from_log(samples[min(j // conditions, n_sets - 1)]))
+                for j in range(num_envs)]  # fmt: skip
+        res = evaluate(envs, sets, draws, steps)
+        owner = np.minimum(np.arange(num_envs) // conditions, n_sets - 1)
+        score = np.bincount(owner, res["return"], n_sets) / np.bincount(owner, None, n_sets)
+        order = np.argsort(-score)
         elite = samples[order[:n_elite]]
         mean, std = elite.mean(axis=0), elite.std(axis=0) + 0.02
-        curve.append({"iteration": it, "mean_return": float(res["return"].mean()),
-                      "elite_return": float(res["return"][order[:n_elite]].mean()),
-                      "mean_gains_return": float(res["return"][0]),
+        curve.append({"iteration": it, "mean_return": float(score.mean()),
+                      "elite_return": float(score[order[:n_elite]].mean()),
+                      "mean_gains_return": float(score[0]),
                       "median_rms_error_m": float(np.median(res["rms_error_m"])),
                       "diverged": res["diverged"]})  # fmt: skip
         log(f"iteration {it}: return mean {curve[-1]['mean_return']:8.2f}, elite "
