@@ -25,8 +25,11 @@ LAZY_OK = ("matplotlib", "meshcat", "pinocchio.visualize", "tornado", "zmq", "um
            "tqdm", "distributed", "dask", "selenium", "scipy.optimize")
 
 #: Imports inside a function by design: (file, module). The ``uam`` entry point imports
-#: the command line inside ``main`` so that a Ctrl-C during those imports is one line.
-LAZY_BY_DESIGN = {("sim/cli/__init__.py", "sim.cli.uam"), ("sim/__init__.py", "sim.app")}
+#: the command line inside ``main`` so that a Ctrl-C during those imports is one line;
+#: ``uam reproduce`` imports its experiment tables (~0.15 s) only when it runs, so that
+#: the other commands do not pay for them at start.
+LAZY_BY_DESIGN = {("sim/cli/__init__.py", "sim.cli.uam"), ("sim/__init__.py", "sim.app"),
+                  ("sim/cli/reproduce.py", "sim.studies.reproduce")}
 
 #: Known exceptions in files this change could not edit (uam_pin/model.py imports the
 #: vector check of uam_pin/frames.py); each is a (module, name) to remove when fixed.

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from sim.studies.reproduce import parse_chapters, run_reproduction
-
 __all__ = ["register"]
 
 DEFAULT_OUT = "runs/reproduction"
@@ -36,6 +34,10 @@ def register(sub) -> None:
 
 
 def _cmd_reproduce(args) -> int:
+    # imported here: the experiment tables cost ~0.15 s to import, which every `uam`
+    # command would pay at start (the warm start of `uam run` is < 2 s)
+    from sim.studies.reproduce import parse_chapters, run_reproduction
+
     chapters = parse_chapters(args.only)
     parts = [x for x in ("--quick" if args.quick else "",
                          f"--only {','.join(chapters)}" if args.only else "") if x]
