@@ -24,11 +24,17 @@ ROOT = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.skipif(not Path("/proc/self/stat").exists(), reason="needs /proc")
 
 
+def _default_sigint() -> None:
+    """In the child before exec: SIGINT as a terminal gives it. A shell's background job
+    (``pytest &``) ignores SIGINT, and an ignored signal stays ignored across exec."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _uam(*args, **kw) -> subprocess.Popen:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.Popen([sys.executable, "-m", "sim.cli", *args], cwd=ROOT, env=env,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            **kw)  # fmt: skip
+                            preexec_fn=_default_sigint, **kw)  # fmt: skip
 
 
 def _descendants(pid: int) -> list[int]:
@@ -111,8 +117,10 @@ def test_a_signalled_sweep_stops_its_workers_and_records_the_cases_it_ran(
     spec = tmp_path / "spec.toml"
     spec.write_text(SPEC)
     out = tmp_path / "sweep"
+    # --batch-size 1: six batches, so that both workers run (one batch of six would
+    # keep one worker busy and the other never started)
     proc = _uam("sweep", str(spec), "--out", str(out), "--workers", "2", "--quiet",
-                start_new_session=True)  # fmt: skip
+                "--batch-size", "1", start_new_session=True)  # fmt: skip
     kids: list[int] = []
     try:
         _wait_for(lambda: list(out.glob("cases/*/case.json")), proc)
