@@ -96,10 +96,8 @@ def _ch3_D_hat(ctx, profile):
 def _ch3_v_tilde(ctx, profile):
     vals = []
     for d in _ch3_runs(profile, ctx):
-        if d is None:
-            return None
-        if d.status != "completed":
-            return no_value(d)
+        if d is None or d.status != "completed":
+            return no_value(d)  # None: the run is missing
         a, t = d.arrays, d.arrays["t"]
         last = t >= t[-1] - 2.0
         vals.append(max(ms.wmax(a["v_h"] - a["est_v_h_hat"], last),
@@ -110,10 +108,8 @@ def _ch3_v_tilde(ctx, profile):
 def _ch3_f_T(ctx, profile):
     vals, checks = [], []
     for d in _ch3_runs(profile, ctx):
-        if d is None:
-            return None
-        if d.status != "completed":
-            return no_value(d)
+        if d is None or d.status != "completed":
+            return no_value(d)  # None: the run is missing
         a, t = d.arrays, d.arrays["t"]
         sat = float(np.max(a["f_T"][t <= 1.0]))
         checks.append(("f_T saturates at 1 on [0, 1] s", sat >= 0.999))
@@ -124,10 +120,8 @@ def _ch3_f_T(ctx, profile):
 
 def _ch3_zero(ctx, profile):
     d = ctx.get("ch3.line.focal" if profile == "printed" else "ch3.line.flown")
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     f = d.arrays["features_true"][-1]
     errs = (abs(f[0]), abs(f[1] - 1.0), abs(f[2]))
     return Measurement(max(errs), note=f"final true |e_psi|, |e_h|, |e_l| = "
@@ -136,10 +130,8 @@ def _ch3_zero(ctx, profile):
 
 def _ch3_rate(ctx, profile):
     d = _ch3_runs(profile, ctx)[0]
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     par = true_parameters(make_scenario("ibvs-line"))
     devs, notes = [], []
@@ -231,10 +223,8 @@ def _ch3_printed(ctx, profile):
 
 def _turn(ctx, profile):
     d = ctx.get(f"ch3.turn.{profile}")
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a = d.arrays
     f = a["features_true"][-1]
     psi_err = abs(float(ms.wrap(a["eta"][-1, 2] - math.radians(30.0))))
@@ -255,10 +245,8 @@ def _turn_corner(a: dict) -> float:
 
 def _turn_peak(ctx, profile):
     d = ctx.get(f"ch3.turn.{profile}")
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     peak = ms.wmax(a["features_true"][:, 0], t >= 5.0)
     final = abs(float(a["features_true"][-1, 0]))
@@ -268,10 +256,8 @@ def _turn_peak(ctx, profile):
 
 def _turn_el(ctx, profile):
     d = ctx.get(f"ch3.turn.{profile}")
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     tc = _turn_corner(a)
     if not tc + 10.0 <= t[-1]:

@@ -45,10 +45,8 @@ _ERR_PNP = Ref("docs/errata/scenarios.md", "Errata",
 
 def _fast(ctx, profile):
     d = run_of(ctx, "ch4.fig8_fixed", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     tp = ms.settle_time(t, ms.pos_error(a), 0.05)
     ty = ms.settle_time(t, ms.yaw_error(a), 0.05)
@@ -58,10 +56,8 @@ def _fast(ctx, profile):
 
 def _df_xy(ctx, profile):
     d = run_of(ctx, "ch4.fig8_fixed", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     err = np.abs(a["est_d_f_hat"][:, :2] - a["truth_d_f"][:, :2])
     w1, w2 = ms.windows(t)
@@ -73,10 +69,8 @@ def _df_xy(ctx, profile):
 
 def _a_hat_settle(ctx, profile):
     d = run_of(ctx, "ch4.fig8_fixed", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     _, w2 = ms.windows(t)
     i0 = int(np.argmax(w2))
@@ -96,10 +90,8 @@ def _a_hat_settle(ctx, profile):
 def _att(base: str):
     def measure(ctx, profile):
         d = run_of(ctx, base, profile)
-        if d is None:
-            return None
-        if d.status != "completed":
-            return no_value(d)
+        if d is None or d.status != "completed":
+            return no_value(d)  # None: the run is missing
         a, t = d.arrays, d.arrays["t"]
         e = ms.att_error(a)
         return Measurement(ms.wmax(e, t >= ms.SETTLE), note="max of |(phi, theta) - filtered "
@@ -110,10 +102,8 @@ def _att(base: str):
 
 def _dtau_mean(ctx, profile):
     d = run_of(ctx, "ch4.fig8_fixed", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     _, w2 = ms.windows(t)
     diff = ms.wmean(a["est_d_tau_hat"] - a["truth_d_tau"], w2)
@@ -124,10 +114,8 @@ def _dtau_mean(ctx, profile):
 def _J_bounded(base: str):
     def measure(ctx, profile):
         d = run_of(ctx, base, profile)
-        if d is None:
-            return None
-        if d.status != "completed":
-            return no_value(d)
+        if d is None or d.status != "completed":
+            return no_value(d)  # None: the run is missing
         e = ms.J_error(d.arrays)
         ratio = float(np.max(e) / e[0]) if e[0] > 0 else math.inf
         return Measurement(ratio, (("finite", bool(np.all(np.isfinite(e)))),),
@@ -139,10 +127,8 @@ def _J_bounded(base: str):
 
 def _df_bounded(ctx, profile):
     d = run_of(ctx, "ch4.fig8_moving", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     dfh = a["est_d_f_hat"]
     pc = a.get("est_projection_count", np.zeros(len(t)))
@@ -154,10 +140,8 @@ def _df_bounded(ctx, profile):
 
 def _dtau2(ctx, profile):
     d = run_of(ctx, "ch4.fig8_moving", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     sd = a["truth_d_tau"][t >= ms.SETTLE].std(axis=0)
     return Measurement(float(sd[1] / max(sd[0], sd[2])),
@@ -167,10 +151,8 @@ def _dtau2(ctx, profile):
 
 def _dtau_smooth(ctx, profile):
     d = run_of(ctx, "ch4.fig8_moving", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     sel = t >= ms.SETTLE
     est, tru = a["est_d_tau_hat"][sel], a["truth_d_tau"][sel]
@@ -202,10 +184,8 @@ def _fixed_vs_moving(ctx, profile):
 def _pnp_close(base: str):
     def measure(ctx, profile):
         d = run_of(ctx, base, profile)
-        if d is None:
-            return None
-        if d.status != "completed":
-            return no_value(d)
+        if d is None or d.status != "completed":
+            return no_value(d)  # None: the run is missing
         a, t = d.arrays, d.arrays["t"]
         e = ms.pos_error(a)
         sel = (t >= ms.SETTLE) & (t < 80.0)
@@ -218,10 +198,8 @@ def _pnp_close(base: str):
 
 def _pnp_stable(ctx, profile):
     d = run_of(ctx, "ch4.pnp", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     e = ms.pos_error(a)
     before = ms.at(t, e, 79.9)
@@ -232,10 +210,8 @@ def _pnp_stable(ctx, profile):
 
 def _cube(ctx, profile):
     d = run_of(ctx, "ch4.pnp", profile)
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     pw, att = a["payload_world"], a["payload_attached"].astype(bool)
     on = np.nonzero(att)[0]
@@ -363,10 +339,8 @@ def _pe(ctx, profile):
 
 def _floor(ctx, profile):
     d = ctx.get("nom.ioabsc.floor." + ("lowpass" if profile == "printed" else "observer"))
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     t, e = d.arrays["t"], d.arrays["e_p"]
     return Measurement(ms.wmax(e, t >= 6.0), note="max |e| on [6, 12] s, exact frozen estimates")
 

@@ -108,10 +108,8 @@ def _est_bounded(base: str):
 
     def measure(ctx, profile):
         d = run_of(ctx, base, profile)
-        if d is None:
-            return None
-        if d.status != "completed":
-            return no_value(d)
+        if d is None or d.status != "completed":
+            return no_value(d)  # None: the run is missing
         a = d.arrays
         est = [v for k, v in a.items() if k.startswith("est_") and not k.startswith("est_proj")]
         finite = all(bool(np.all(np.isfinite(v))) for v in est)
@@ -183,10 +181,8 @@ def _udbsc_envelope(ctx, profile):
 
 def _udbsc_bounded(ctx, profile):
     d = ctx.get(f"ch5.cmp.{profile}.eq429.udbsc")
-    if d is None:
-        return None
-    if d.status != "completed":
-        return no_value(d)
+    if d is None or d.status != "completed":
+        return no_value(d)  # None: the run is missing
     a, t = d.arrays, d.arrays["t"]
     e = ms.pos_error(a)
     w1, w2 = ms.windows(t)

@@ -118,10 +118,8 @@ HOLDS = (20.0, 27.0, 40.0, 60.0, 67.0, 80.0, 90.0)  # ends of the holds of Table
 def pnp_holds(base: str):
     def measure(ctx, profile):
         d = run_of(ctx, base, profile)
-        if d is None:
-            return None
-        if d.status != "completed":
-            return no_value(d)
+        if d is None or d.status != "completed":
+            return no_value(d)  # None: the run is missing
         a, t = d.arrays, d.arrays["t"]
         e = ms.pos_error(a)
         holds = [h for h in HOLDS if h <= t[-1] + 1e-9]
@@ -141,10 +139,8 @@ def to_zero(rid: str, key: str = "e_p", alt: str | None = None):
         if r is None:
             return None
         d = ctx.get(r)
-        if d is None:
-            return None
-        if d.status != "completed":
-            return no_value(d)
+        if d is None or d.status != "completed":
+            return no_value(d)  # None: the run is missing
         t, e = d.arrays["t"], d.arrays[key]
         tb = ms.settle_time(t, e, TOL)
         note = f"|e| at {t[-1]:g} s = {ms.fmt3(e[-1])}"
