@@ -22,6 +22,7 @@ from uam_pin.jit import njit
 from uam_pin.rotations import (
     GIMBAL_MARGIN_RAD,
     R_from_euler_zyx,
+    R_ned_frd_of_quat,
     check_pitch,
     euler_zyx,
     euler_zyx_from_R,
@@ -175,16 +176,8 @@ def state_row_from_pin(q, v, y):
     Python code give the same bits.
     """
     px, py, pz = q[0], q[1], q[2]
-    x, y_, z, w = q[3], q[4], q[5], q[6]
     vx, vy, vz = v[0], v[1], v[2]
-    tx, ty, tz = 2.0 * x, 2.0 * y_, 2.0 * z
-    twx, twy, twz = tx * w, ty * w, tz * w
-    txx, txy, txz = tx * x, ty * x, tz * x
-    tyy, tyz, tzz = ty * y_, tz * y_, tz * z
-    # R = T R_world_flu T flips the sign of the entries with exactly one index in {1, 2}
-    r00, r01, r02 = 1.0 - (tyy + tzz), -(txy - twz), -(txz + twy)
-    r10, r11, r12 = -(txy + twz), 1.0 - (txx + tzz), tyz - twx
-    r20, r21, r22 = -(txz - twy), tyz + twx, 1.0 - (txx + tyy)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R_ned_frd_of_quat(q[3], q[4], q[5], q[6])
     vy, vz = -vy, -vz  # T v_flu
     y[STATE_P] = px
     y[STATE_P + 1] = -py

@@ -29,6 +29,7 @@ from uam_pin.frames import (
     velocity_map_dot,
 )
 from uam_pin.jit import njit
+from uam_pin.rotations import R_ned_frd_of_quat
 from uam_pin.rotors import RotorSet, load_rotor_sidecar
 from uam_pin.types import TRUTH_D_F, TRUTH_D_TAU, TRUTH_J, TRUTH_M, TRUTH_SIZE
 
@@ -527,15 +528,8 @@ def coupling_row(q, v, a, tau, mass, w_ext, out):
     j01, j02 = -j01, -j02
     x, y, z, w = q[3], q[4], q[5], q[6]
     n = math.sqrt(x * x + y * y + z * z + w * w)
-    x, y, z, w = x / n, y / n, z / n, w / n
-    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
-    twx, twy, twz = tx * w, ty * w, tz * w
-    txx, txy, txz = tx * x, ty * x, tz * x
-    tyy, tyz, tzz = ty * y, tz * y, tz * z
     # R_ned_frd = T R_world_flu T (normalized quaternion)
-    r00, r01, r02 = 1.0 - (tyy + tzz), -(txy - twz), -(txz + twy)
-    r10, r11, r12 = -(txy + twz), 1.0 - (txx + tzz), tyz - twx
-    r20, r21, r22 = -(txz - twy), tyz + twx, 1.0 - (txx + tyy)
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = R_ned_frd_of_quat(x / n, y / n, z / n, w / n)
     # classical acceleration of the origin, FLU -> FRD
     ax = a[0] + (v[4] * v[2] - v[5] * v[1])
     ay = -(a[1] + (v[5] * v[0] - v[3] * v[2]))

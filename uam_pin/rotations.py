@@ -64,6 +64,7 @@ __all__ = [
     "cross",
     "R_from_euler_zyx",
     "euler_zyx",
+    "R_ned_frd_of_quat",
     "euler_zyx_from_R",
     "check_pitch",
 ]
@@ -292,3 +293,19 @@ def euler_zyx_from_R(R) -> np.ndarray:
     eta = euler_zyx(R[0, 0], R[1, 0], R[2, 0], R[2, 1], R[2, 2])
     check_pitch(eta[1])
     return np.array(eta)
+
+
+@njit(cache=True)
+def R_ned_frd_of_quat(x, y, z, w):
+    """``R_ned_frd = T R_world_flu T`` (eq. 2.1's R in the thesis frames) of a Pinocchio
+    base quaternion (x, y, z, w), with R_world_flu by Eigen's formula (not normalized:
+    normalize first where needed); the 9 entries row-major, as a tuple. ``T`` flips the
+    sign of the entries with exactly one index in {1, 2}. Scalars only, so the compiled
+    and the Python code give the same bits."""
+    tx, ty, tz = 2.0 * x, 2.0 * y, 2.0 * z
+    twx, twy, twz = tx * w, ty * w, tz * w
+    txx, txy, txz = tx * x, ty * x, tz * x
+    tyy, tyz, tzz = ty * y, tz * y, tz * z
+    return (1.0 - (tyy + tzz), -(txy - twz), -(txz + twy),
+            -(txy + twz), 1.0 - (txx + tzz), tyz - twx,
+            -(txz - twy), tyz + twx, 1.0 - (txx + tyy))  # fmt: skip
