@@ -257,8 +257,10 @@ def _write_run(cfg, slot, flight_plan, notes, plots, replay, progress, live, sto
     """Fly and write the run folder ``slot.work`` in the order of the module docstring."""
     config_toml = cfg.to_toml()
     write_atomic(slot.work / "config.toml", config_toml)
-    _prewarm(plots, replay)
+    loading = _prewarm(plots, replay)
     flight = flight_plan.fly(progress=progress, live=live)
+    if loading is not None:
+        loading.join()  # a writer that starts mid-import sees half a module (IPython)
     _write_flight(cfg, config_toml, slot.work, flight, notes, plots, replay, stop,
                   announce=slot.final if progress else None)  # fmt: skip
     return flight
@@ -318,12 +320,17 @@ def _summary(cfg: RunConfig, config_toml: str, flight: Flight) -> dict:
     return summary
 
 
-def _prewarm(plots: bool, replay: bool) -> None:
+def _prewarm(plots: bool, replay: bool) -> threading.Thread | None:
     """Import matplotlib and the meshcat viewer in a background thread while the flight
     runs, so that writing the outputs does not start with ~1.5 s of imports (the writers
-    import them again, at no cost, and report any failure)."""
+    import them again, at no cost, and report any failure).
+
+    Returns the thread, which the caller joins before any writer starts: a plot drawn
+    while the thread is still importing meshcat finds a partially initialized IPython
+    in ``sys.modules`` (matplotlib looks it up) and fails; a short flight did so in 2
+    runs of 3."""
     if not (plots or replay):
-        return
+        return None
 
     def load() -> None:
         try:
@@ -334,7 +341,9 @@ def _prewarm(plots: bool, replay: bool) -> None:
         except Exception:  # noqa: BLE001, S110 - the writers will say what is wrong
             pass
 
-    threading.Thread(target=load, name="uam-prewarm", daemon=True).start()
+    thread = threading.Thread(target=load, name="uam-prewarm", daemon=True)
+    thread.start()
+    return thread
 
 
 def _sources(uam) -> dict:
@@ -382,6 +391,13 @@ def _source_changes(origin: Path | None, uam) -> list[str]:
     return notes
 
 
+#: What a user can do about an output that failed (the warning of :func:`_write_outputs`).
+_AGAIN = {
+    "plots": "result.npz holds every signal they draw",
+    "replay": "`uam replay DIR --html FILE` writes it again",
+}
+
+
 def _write_outputs(flight: Flight, out_dir: Path, pending: list[str], summary: dict, stop):
     """Plots, then the replay, into ``summary['extras']``; a failure of either is recorded
     there and the run stays valid. Returns the outputs left unwritten by a stop request."""
@@ -399,4 +415,10 @@ def _write_outputs(flight: Flight, out_dir: Path, pending: list[str], summary: d
                 extras["replay"] = Path(path).name
         except Exception as exc:  # noqa: BLE001 - an output must not void the run
             extras[f"{name}_error"] = f"{type(exc).__name__}: {exc}"
+            warnings.warn(
+                f"the {name} could not be written ({extras[f'{name}_error']}); "
+                f"the run is valid: {_AGAIN[name]}",
+                UamWarning,
+                stacklevel=2,
+            )
     return []

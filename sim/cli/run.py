@@ -275,6 +275,10 @@ def _cmd_show(args) -> int:
             f"  missing     {', '.join(pending)}: not written (the run was stopped while "
             f"writing them); `uam replay {args.dir} --html ...` writes a replay"
         )
+    extras = summary.get("extras") or {}
+    for name in ("plots", "replay"):
+        if f"{name}_error" in extras:
+            print(f"  failed      {name}: {extras[f'{name}_error']}")
     for note in summary.get("warnings") or []:
         print(f"  warning     {note}")
     for key, value in sorted(summary.get("metrics", {}).items()):

@@ -226,29 +226,38 @@ def test_a_signal_while_uam_imports_is_one_line(tmp_path, signum, line):
 
 def test_ctrl_c_while_the_plots_are_written_keeps_a_valid_summary(tmp_path):
     """Two SIGINTs once summary.json lists the pending outputs: the plots in progress are
-    finished, the replay is skipped, and summary.json says it is missing."""
-    out = tmp_path / "run"
-    proc = _uam("run", "hover", "--duration", "2", "--out", str(out), "--quiet")
+    finished, the replay is skipped, and summary.json says it is missing. Signals that
+    land after the last output (this process was descheduled for the ~1 s of plotting)
+    must leave a complete folder; then the test tries again, up to three times."""
+    for attempt in range(3):
+        out = tmp_path / f"run{attempt}"
+        proc = _uam("run", "hover", "--duration", "2", "--out", str(out), "--quiet")
 
-    def pending():
-        try:
-            return "outputs_pending" in json.loads((out / "summary.json").read_text())
-        except (OSError, ValueError):
-            return False
+        def pending(out=out):
+            try:
+                return "outputs_pending" in json.loads((out / "summary.json").read_text())
+            except (OSError, ValueError):
+                return False
 
-    _wait_for(pending, proc)
-    proc.send_signal(signal.SIGINT)
-    time.sleep(0.05)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130 and "Traceback" not in err, err
-    summary = json.loads((out / "summary.json").read_text())
-    assert summary["status"] == "completed"  # the flight was over
-    assert summary["outputs_pending"] in (["replay"], ["plots", "replay"])
-    assert not (out / "replay.html").exists()
-    show = _uam("show", str(out))
-    text, _ = show.communicate(timeout=60)
-    assert "missing     " + ", ".join(summary["outputs_pending"]) in text
+        _wait_for(pending, proc)
+        proc.send_signal(signal.SIGINT)
+        time.sleep(0.05)
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+        assert proc.returncode == 130 and "Traceback" not in err, err
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["status"] == "completed"  # the flight was over
+        assert "plots_error" not in summary["extras"], summary["extras"]
+        if "outputs_pending" not in summary:  # too late: every output is there
+            assert len(summary["extras"]["plots"]) > 0 and (out / "replay.html").is_file()
+            continue
+        assert summary["outputs_pending"] in (["replay"], ["plots", "replay"])
+        assert not (out / "replay.html").exists()
+        show = _uam("show", str(out))
+        text, _ = show.communicate(timeout=60)
+        assert "missing     " + ", ".join(summary["outputs_pending"]) in text
+        return
+    pytest.fail("the signals landed after the outputs three times (the machine too loaded?)")
 
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])

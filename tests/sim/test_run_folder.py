@@ -6,7 +6,10 @@ import hashlib
 import json
 import os
 import signal
+import subprocess
+import sys
 import tomllib
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,6 +20,8 @@ from sim.core.status import RunStatus
 from sim.io.run_folder import load_run
 from sim.scenarios.config import RunConfig
 from sim.scenarios.registry import SCENARIOS, scenario_config
+
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def _sha(path) -> str:
@@ -208,3 +213,47 @@ def test_so101_joints_stay_damped_through_the_pick_and_place_approach(tmp_path):
     _, a, _, _ = load_run(tmp_path / "r", with_uam=False)
     late = a["t"] > 3.0
     assert np.abs(a["alpha"] - a["alpha_ref"])[late].max() < 0.3  # [rad]
+
+
+def _uam_process(*args: str, **env: str) -> subprocess.CompletedProcess:
+    """``uam`` in a fresh interpreter: nothing imported yet, as a user's run starts."""
+    return subprocess.run(
+        [sys.executable, "-m", "sim.cli", *args],
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT), **env},
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_a_short_flight_in_a_fresh_process_writes_all_its_plots(tmp_path):
+    """matplotlib and meshcat are imported in a thread while the flight runs; a 2 s
+    figure-8 ended first, and its plots failed on a half-imported IPython in 2 runs of 3
+    (silently: the run said completed). The writers now wait for that thread."""
+    for k in range(3):
+        out = tmp_path / f"run{k}"
+        args = ("run", "figure8-moving-arm", "--duration", "2", "--out", str(out), "--quiet")
+        done = _uam_process(*args)
+        assert done.returncode == 0, done.stderr
+        assert "could not be written" not in done.stderr
+        extras = json.loads((out / "summary.json").read_text())["extras"]
+        assert "plots_error" not in extras and "replay_error" not in extras, extras
+        assert len(extras["plots"]) == 6 and extras["replay"] == "replay.html"
+        assert all((out / "plots" / name).stat().st_size > 0 for name in extras["plots"])
+
+
+def test_an_output_that_fails_is_said_recorded_and_shown(tmp_path):
+    """A plot writer that fails (here matplotlib refuses the backend a user set) leaves a
+    valid run, a warning on stderr, the error in summary.json and a line in `uam show`."""
+    out = tmp_path / "run"
+    done = _uam_process("run", "hover", "--duration", "1", "--out", str(out), "--quiet",
+                        MPLBACKEND="no-such-backend")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "the plots could not be written" in done.stderr and "no-such-backend" in done.stderr
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "completed"
+    assert "no-such-backend" in summary["extras"]["plots_error"]
+    assert (out / "replay.html").stat().st_size > 0 and not list((out / "plots").glob("*.png"))
+    shown = _uam_process("show", str(out))
+    assert "failed      plots: ValueError" in shown.stdout, shown.stdout
