@@ -326,11 +326,13 @@ def parse_spec(data: dict, source: str = "spec") -> SweepSpec:
     both = set(grid) & set(rand)
     if both:
         raise err(f"{sorted(both)}: an axis is either in [grid] or in [random], not both")
-    for cname in controllers:  # the base of each controller is a valid run config
+    for cname in controllers:  # the base of each controller is a valid flight: one
+        # build (~0.02 s) catches what only the UAM knows (a recording too large for the
+        # memory, an arm too heavy) before the sweep folder is written
         pc = per_controller.get(cname, {"base": {}})
         data = _deep_merge(_deep_merge(scenario_config(scenario), base), pc["base"])
         try:
-            RunConfig.from_dict({**data, "controller": cname}, f"[base] of {cname}")
+            flight_for(RunConfig.from_dict({**data, "controller": cname}, f"[base] of {cname}"))
         except UamError as exc:
             raise err(str(exc)) from exc
     n_cases = sum(

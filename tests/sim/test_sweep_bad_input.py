@@ -39,8 +39,10 @@ def _error(capsys) -> str:
         ({}, ["--duration", "0"], ["[base] of geometric: duration", "got 0"]),
         ({"name": "x/../../escaped"}, [], ["sweep.name: 'x/../../escaped'", "no '/'"]),
         ({"samples": 100_000_000}, ["--dry-run"], ["100000000 cases", "more than 1000000"]),
+        # every case was an error row in a written sweep folder before
+        ({}, ["--duration", "1e9"], ["spec.toml: duration = 1e+09 s", "TiB in memory"]),
     ],
-    ids=["duration-0", "escaping-name", "huge-dry-run"],
+    ids=["duration-0", "escaping-name", "huge-dry-run", "recording-too-large"],
 )
 def test_a_bad_spec_is_refused_before_anything_is_written(tmp_path, capsys, spec_kw, args, words):
     out = tmp_path / "out"
