@@ -85,7 +85,7 @@ def _register_run(sub) -> None:
         "--force",
         action="store_true",
         help="write into an --out folder that exists and is not a run folder (an old run "
-        "folder is always replaced whole, without this)",
+        "folder, or with --batch an old batch folder, is always replaced whole, without this)",
     )
     p.add_argument("--config", help="TOML config file (e.g. a run's config.toml)")
     p.add_argument("--no-plots", action="store_true", help="skip plots/")
@@ -236,7 +236,8 @@ def _cmd_run_batch(args, overrides: dict) -> int:
     cfg = resolve_config(args.scenario, overrides, None, sets)
     out = Path(args.out) if args.out else default_out_dir(cfg)
     result = run_seeded_batch(cfg, args.batch, cfg["seed"], out, sets=sets, plots=args.plots,
-                              replay=args.replay, progress=not args.quiet)  # fmt: skip
+                              replay=args.replay, progress=not args.quiet,
+                              force=args.force)  # fmt: skip
     print(result.summary_line())
     if result.signum:
         return 128 + result.signum

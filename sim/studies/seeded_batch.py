@@ -39,12 +39,18 @@ has one row a case: ``case``, ``seed``, ``status``, the varied values (a vector 
 ``key.0``, ``key.1``, ``key.2`` and ``key.norm``), the metrics of :data:`CSV_METRICS`
 and ``reason``. A stop request (SIGINT, SIGTERM) ends the running cases
 ``interrupted`` (their folders say so) and batch.csv is still written, with that status.
+
+OUT must be new, empty or an earlier batch (batch.csv and case-* folders only), which is
+then replaced whole once every case is valid: its case folders would otherwise stay
+beside the new ones, with plots of other flights. Any other folder needs ``force``.
 """
 
 from __future__ import annotations
 
 import inspect
 import math
+import re
+import shutil
 import sys
 import time
 from dataclasses import dataclass, field
@@ -297,17 +303,25 @@ def _bar(duration: float, n: int, enabled: bool):
 
 def run_seeded_batch(base: RunConfig, n: int, seed: int, out_dir: Path, *,
                      sets: dict | None = None, plots: bool = False, replay: bool = False,
-                     progress=True) -> SeededBatch:  # fmt: skip
+                     progress=True, force: bool = False) -> SeededBatch:  # fmt: skip
     """Fly the N seeded cases of ``base`` and write ``OUT/case-*`` and ``OUT/batch.csv``.
 
     Args:
         progress: a progress bar on stderr (bool), or a callable(fraction) instead.
+        force: write into ``out_dir`` even if it holds other files than a batch's.
 
     Raises:
         ConfigError (and other UamError) for bad input, before anything is written.
     """
     cases = seeded_cases(base, n, seed, sets)
     plans = [flight_for(c.cfg) for c in cases]  # every case validated before any output
+    old_batch = _check_batch_folder(Path(out_dir), force)
+    for name in old_batch:
+        path = Path(out_dir) / name
+        if path.is_dir():
+            shutil.rmtree(path)
+        else:
+            path.unlink()
     out_dir = prepare_out_dir(Path(out_dir))
     if callable(progress):
         on_fraction, close = progress, (lambda: None)
@@ -331,6 +345,27 @@ def run_seeded_batch(base: RunConfig, n: int, seed: int, out_dir: Path, *,
                          signum=signum)  # fmt: skip
     result.table = write_rows(_rows(cases, outcomes, statuses), out_dir / "batch.csv")
     return result
+
+
+def _check_batch_folder(out_dir: Path, force: bool) -> list[str]:
+    """What of an earlier batch in ``out_dir`` to remove (module docstring).
+
+    Raises:
+        ConfigError: ``out_dir`` holds other files and ``force`` is not given.
+    """
+    if not out_dir.is_dir():
+        return []
+    names = sorted(p.name for p in out_dir.iterdir())
+    ours = [n for n in names if n == "batch.csv" or re.fullmatch(r"case-\d{3,}", n)]
+    if "batch.csv" in names and len(ours) == len(names):
+        return ours
+    if names and not force:
+        shown = ", ".join(names[:5]) + (", ..." if len(names) > 5 else "")
+        raise ConfigError(
+            f"--out: {out_dir} exists and is not a batch folder (it holds {shown}); choose "
+            "a new folder, or --force to write the batch into it anyway"
+        )
+    return []
 
 
 def _rows(cases: list[SeededCase], outcomes, statuses: list[str]) -> list[dict]:

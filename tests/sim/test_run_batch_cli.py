@@ -141,6 +141,28 @@ def test_bad_batch_is_refused_before_anything_is_written(extra, tmp_path, capsys
     assert not out.exists()
 
 
+def test_out_is_new_empty_or_an_old_batch_which_is_replaced_whole(tmp_path, capsys):
+    """A folder of the user's is refused (the batch wrote into it before); an old batch of
+    5 cases with plots, flown again as 2 without, leaves 2 case folders and no plots."""
+    mine = tmp_path / "mine"
+    mine.mkdir()
+    (mine / "notes.txt").write_text("keep me")
+    argv = ["run", "hover", "--duration", "0.2", "--quiet", "--batch"]
+    assert main([*argv, "2", "--out", str(mine)]) == 2
+    err = capsys.readouterr().err
+    assert f"--out: {mine} exists and is not a batch folder (it holds notes.txt)" in err
+    assert "--force" in err and sorted(p.name for p in mine.iterdir()) == ["notes.txt"]
+    assert main([*argv, "2", "--out", str(mine), "--force"]) == 0
+    assert (mine / "notes.txt").read_text() == "keep me" and (mine / "batch.csv").is_file()
+
+    out = tmp_path / "batch"
+    assert main([*argv, "5", "--out", str(out), "--plots"]) == 0
+    assert list((out / "case-004" / "plots").glob("*.png"))
+    assert main([*argv, "2", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["batch.csv", "case-000", "case-001"]
+    assert not (out / "case-000" / "plots").exists() and len(_rows(out)) == 2
+
+
 def test_interrupt_marks_every_unfinished_case_and_the_table(tmp_path):
     base = resolve_config("hover", {"duration": 0.5}, None)
     sent = []
