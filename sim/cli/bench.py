@@ -4,9 +4,11 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from controllers import CONTROLLERS
 from sim.io.run_folder import check_writable_file
 from sim.studies.bench import (
     BATCH_SIZES,
+    NOT_STATE_FEEDBACK,
     batch_markdown_table,
     markdown_table,
     run_bench,
@@ -46,6 +48,13 @@ def register(sub) -> None:
 def _cmd_bench(args) -> int:
     check_writable_file(args.out)  # before minutes of measuring
     controllers = None if not args.controllers else args.controllers.split(",")
+    known = set(CONTROLLERS) | set(NOT_STATE_FEEDBACK)  # the latter: a skip with its reason
+    unknown = [name for name in controllers or () if name not in known]
+    if unknown:  # before: a "skip" line, then minutes measuring the rest
+        raise ConfigError(
+            f"--controllers: unknown controller(s) {', '.join(map(repr, unknown))}; "
+            f"known: {', '.join(sorted(CONTROLLERS))}"
+        )
     try:
         sizes = tuple(int(k) for k in args.batch_sizes.split(","))
     except ValueError:

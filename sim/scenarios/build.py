@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -21,7 +22,7 @@ from sim.scenarios.arm_profiles import arm_reference_for
 from sim.scenarios.config import RunConfig
 from sim.scenarios.pick_place import pick_place_scene
 from uam_pin import UAM
-from uam_pin.errors import ConfigError
+from uam_pin.errors import ConfigError, UamWarning
 from uam_pin.frames import T_FLIP, W_of_eta, from_thesis
 
 __all__ = ["Setup", "build", "timing_of", "initial_state"]
@@ -217,5 +218,23 @@ def build(cfg: RunConfig) -> Setup:
         max_position_m=float(cfg["max_position_m"]), max_tilt_deg=float(cfg["max_tilt_deg"]),
         scene=scene,
     )  # fmt: skip
-    return Setup(uam, case, timing_of(cfg), cfg["mode"], cfg["integrator"],
+    timing = timing_of(cfg)
+    _say_recording_rate(cfg, timing)
+    return Setup(uam, case, timing, cfg["mode"], cfg["integrator"],
                  float(cfg["control_dt"]), scene)  # fmt: skip
+
+
+def _say_recording_rate(cfg: RunConfig, timing: Timing) -> None:
+    """A warning when the recording cannot keep output_rate: a sample is taken every
+    whole number of physics steps, so 300 Hz at dt = 1 ms records at 333 Hz, and a rate
+    above 1/dt at 1/dt (the config alone would claim the rate asked for)."""
+    asked = float(cfg["output_rate"])
+    got = 1.0 / (timing.out_every * timing.dt)
+    if abs(got - asked) > 0.01 * asked:
+        warnings.warn(
+            f"output_rate = {asked:g} Hz cannot be kept with dt = {timing.dt:g} s (a sample "
+            f"every whole number of steps, at most one a step): recorded every "
+            f"{timing.out_every} step(s), at {got:.4g} Hz",
+            UamWarning,
+            stacklevel=3,
+        )

@@ -119,6 +119,16 @@ def test_the_gym_entry_counts_env_steps_per_cpu_second():
     assert row["env_steps_timed"] == 4 * 3 * 2
 
 
+def test_an_unknown_controller_is_refused_before_the_measurements(tmp_path, capsys):
+    """Before: one 'skip' line, then minutes of measuring the others and bench.json."""
+    out = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--controllers", "geometric,absc-modifed", "--out",
+                 str(out)]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert err.startswith("uam: error: --controllers: unknown controller(s) 'absc-modifed'")
+    assert "absc-modified" in err and not out.exists()
+
+
 @pytest.mark.parametrize("out", ["/proc/x.json", "FOLDER"], ids=["unwritable", "folder"])
 def test_an_unwritable_out_is_refused_before_the_measurements(tmp_path, capsys, out):
     """Before: minutes of measuring, then an error when bench.json was written."""

@@ -7,8 +7,17 @@ error and 37 % saturation and said "completed" and nothing else (issue 15).
 from __future__ import annotations
 
 import json
+import warnings
 
+import numpy as np
+import pytest
+
+from sim.app.run import execute
 from sim.cli.uam import main
+from sim.io.run_folder import load_run
+from sim.scenarios.config import RunConfig
+from sim.scenarios.registry import scenario_config
+from uam_pin.errors import UamWarning
 
 QUIET = ["--quiet", "--no-plots", "--no-replay"]
 
@@ -49,3 +58,25 @@ def test_a_good_run_has_no_warning(tmp_path, capsys):
     out = tmp_path / "run"
     assert main(["run", "hover", "--duration", "11", "--out", str(out), *QUIET]) == 0
     assert _warnings(capsys, out) == ([], [])
+
+
+@pytest.mark.parametrize(
+    ("rate", "dt", "every", "got"),
+    [(300.0, 1e-3, 3, "333.3 Hz"), (1e9, 1e-3, 1, "1000 Hz"), (200.0, 0.05, 1, "20 Hz")],
+)
+def test_a_recording_rate_that_cannot_be_kept_is_said(tmp_path, rate, dt, every, got):
+    """A sample is taken every whole number of physics steps: the rate recorded, not the
+    one asked for, is in the warning, and result.npz's t is at that rate."""
+    cfg = RunConfig.from_dict({**scenario_config("hover"), "duration": 0.3, "dt": dt,
+                               "control_dt": dt, "output_rate": rate})  # fmt: skip
+    with pytest.warns(UamWarning, match=f"recorded every {every} step\\(s\\), at {got}"):
+        execute(cfg, tmp_path / "run", progress=False, plots=False, replay=False)
+    _, arrays, _, _ = load_run(tmp_path / "run")
+    assert np.diff(arrays["t"]) == pytest.approx(every * dt)
+
+
+def test_a_recording_rate_kept_says_nothing(tmp_path):
+    cfg = RunConfig.from_dict({**scenario_config("hover"), "duration": 0.3, "output_rate": 250.0})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UamWarning)
+        execute(cfg, tmp_path / "run", progress=False, plots=False, replay=False)
