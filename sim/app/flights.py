@@ -30,7 +30,7 @@ from sim.io.plots import make_plots, plot_ibvs
 from sim.scenarios.build import build
 from sim.scenarios.config import RunConfig
 from sim.scenarios.ibvs import THESIS_BOUNDS, is_ibvs, lines_near_flight, scenario_for
-from sim.scenarios.ibvs_build import simulate_ibvs
+from sim.scenarios.ibvs_build import fly_ibvs, ibvs_case
 from sim.vision.closed_loop import recording_size as ibvs_recording_size
 from uam_pin import UAM
 from uam_pin.errors import ConfigError
@@ -133,6 +133,9 @@ class IbvsFlight:
         self.uam = UAM.load(vehicle="ibvs", arm=None)
         n_samples, need = ibvs_recording_size(self.scenario)
         check_recording_memory(cfg["duration"], self.scenario.output_rate_hz, n_samples, need)
+        # every check of the vehicle (focal length, rates, gains, torque limits) too: a
+        # focal_error of nan was refused once config.toml was written, before
+        self.setup = ibvs_case(self.scenario, cfg["seed"], uam=self.uam)
 
     def fly(self, progress: bool = True, live=None) -> Flight:
         """Simulate the scenario (a progress bar as for state feedback; no live view yet)."""
@@ -140,7 +143,7 @@ class IbvsFlight:
         bar = _Progress(cfg["duration"], progress)
         started = time.perf_counter()
         try:
-            result = simulate_ibvs(self.scenario, cfg["seed"], uam=self.uam, progress=bar)
+            result = fly_ibvs(self.setup, progress=bar)
         finally:
             bar.close()
         wall = time.perf_counter() - started

@@ -48,7 +48,7 @@ from uam_pin import UAM
 from uam_pin.errors import ConfigError, VisionError
 from uam_pin.frames import from_thesis
 
-__all__ = ["IbvsSetup", "ibvs_case", "simulate_ibvs", "simulate_ibvs_batch"]
+__all__ = ["IbvsSetup", "fly_ibvs", "ibvs_case", "simulate_ibvs", "simulate_ibvs_batch"]
 
 
 @dataclass
@@ -87,7 +87,8 @@ def ibvs_case(sc: IbvsScenario, seed: int = 0, enforce_rate: bool = True, model_
     lam_nom = (1.0 + sc.focal_error) * sc.focal_px
     if not (math.isfinite(lam_nom) and lam_nom > 0):
         raise VisionError(
-            f"nominal focal length (1 + focal_error) * focal_px = {lam_nom!r} must be > 0 px"
+            f"ibvs.focal_error = {sc.focal_error!r}: the nominal focal length (1 + focal_error) "
+            f"* focal_px = {lam_nom!r} must be > 0 px; use a focal_error > -1"
         )
     for k in ("duration", "physics_rate_hz", "output_rate_hz", "K_T", "X3_star"):
         val = getattr(sc, k)
@@ -195,7 +196,12 @@ def simulate_ibvs(sc: IbvsScenario, seed: int = 0, enforce_rate: bool = True, mo
         The arrays of ``sim.vision.closed_loop``'s module docstring, and the scalars
         ``status``, ``reason``, ``t_lost``, ``t_end``, ``wall_time_s``.
     """
-    setup = ibvs_case(sc, seed, enforce_rate, model_data, uam)
+    return fly_ibvs(ibvs_case(sc, seed, enforce_rate, model_data, uam), progress)
+
+
+def fly_ibvs(setup: IbvsSetup, progress=None) -> dict:
+    """Run one vehicle that :func:`ibvs_case` built (and checked) on the engine (K = 1);
+    returns what :func:`simulate_ibvs` returns."""
     res = run_ibvs_cases([setup.case], setup.timing, progress=progress)[0]
     return _result(setup, res)
 

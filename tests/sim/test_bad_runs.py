@@ -26,6 +26,9 @@ CASES = [
     (["ibvs-line", "--controller", "geometric"], ["'ibvs', not 'geometric'"]),
     # a numpy ValueError traceback before
     (["ibvs-line", "--seed", "-1"], ["seed must be >= 0", "got -1"]),
+    # refused once config.toml was written, before (the vehicle was built at fly time)
+    (["ibvs-line", "--set", "ibvs.focal_error=nan"], ["ibvs.focal_error = nan", "> -1"]),
+    (["ibvs-line", "--set", "ibvs.focal_error=-1.5"], ["ibvs.focal_error = -1.5", "> -1"]),
     # silently ignored before
     (["hover", "--set", "ibvs.x=3"], ["ibvs: the [ibvs] options (x)", "'hover' has none"]),
     # flew the hover labelled figure8-fixed-arm before
