@@ -6,7 +6,23 @@ import numpy as np
 
 from uam_pin.rotations import wrap_angles
 
-__all__ = ["tracking_metrics", "ibvs_metrics", "quality_warnings"]
+__all__ = ["TRACKING_METRICS", "tracking_metrics", "ibvs_metrics", "quality_warnings"]
+
+#: The keys of :func:`tracking_metrics` (what a sweep's ``[success]`` may bound).
+TRACKING_METRICS = (
+    "yaw_error_at_end_rad",
+    "arm_error_at_end_rad",
+    "rms_position_error_m",
+    "max_position_error_m",
+    "max_position_error_after_settle_m",
+    "settle_time_s",
+    "final_position_error_m",
+    "rms_yaw_error_rad",
+    "integral_abs_position_error_m_s",
+    "saturation_fraction",
+    "real_time_factor",
+    "simulated_time_s",
+)
 
 
 def tracking_metrics(arrays: dict, settle_time: float, wall_time_s: float) -> dict:

@@ -94,6 +94,7 @@ from sim.app.flights import StateFeedbackFlight, flight_for
 from sim.app.run import execute, execute_batch
 from sim.app.signals import stop_on_signals
 from sim.core.status import RunStatus
+from sim.io.metrics import TRACKING_METRICS
 from sim.io.run_folder import prepare_out_dir, write_atomic
 from sim.scenarios.config import DEFAULTS, RunConfig, read_toml_file
 from sim.scenarios.registry import SCENARIOS, scenario_config
@@ -301,6 +302,8 @@ def parse_spec(data: dict, source: str = "spec") -> SweepSpec:
     rand = _check_random(_table(data, "random", err), "random", err)
     success = _table(data, "success", err)
     for key, bound in success.items():
+        if key not in TRACKING_METRICS:  # before: every case quietly failed the criterion
+            raise err(f"success.{key}: not a metric of a run; known: {', '.join(TRACKING_METRICS)}")
         if isinstance(bound, bool) or not isinstance(bound, (int, float)) or not bound >= 0:
             raise err(f"success.{key}: expected an upper bound >= 0 on the metric, got {bound!r}")
     per_controller = {}

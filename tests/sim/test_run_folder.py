@@ -17,6 +17,7 @@ import pytest
 from sim.app.run import execute
 from sim.cli.uam import main
 from sim.core.status import RunStatus
+from sim.io.metrics import TRACKING_METRICS
 from sim.io.run_folder import load_run
 from sim.scenarios.config import RunConfig
 from sim.scenarios.registry import SCENARIOS, scenario_config
@@ -52,6 +53,16 @@ def test_every_scenario_runs_end_to_end_headless(name, tmp_path):
     if name != "hover":  # the Ch. 4 scenarios fly the thesis's IOABSC by default (make demo)
         assert config["controller"] == "ioabsc" and "est_a_hat" in arrays
         assert (out / "plots" / "estimates_vs_truth.png").is_file()
+
+
+def test_the_metrics_of_a_run_are_the_listed_ones(tmp_path):
+    """sim.io.metrics.TRACKING_METRICS is what a sweep's [success] may bound: the keys
+    summary.json has (with and without an arm)."""
+    for arm in ("thesis", "none"):
+        cfg = RunConfig.from_dict({**scenario_config("hover"), "duration": 0.2, "arm": arm})
+        execute(cfg, tmp_path / arm, progress=False, plots=False, replay=False)
+        _, _, summary, _ = load_run(tmp_path / arm)
+        assert sorted(summary["metrics"]) == sorted(TRACKING_METRICS)
 
 
 def test_same_config_and_seed_give_bitwise_identical_results(tmp_path):

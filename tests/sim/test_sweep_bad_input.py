@@ -41,8 +41,11 @@ def _error(capsys) -> str:
         ({"samples": 100_000_000}, ["--dry-run"], ["100000000 cases", "more than 1000000"]),
         # every case was an error row in a written sweep folder before
         ({}, ["--duration", "1e9"], ["spec.toml: duration = 1e+09 s", "TiB in memory"]),
+        # every case failed the criterion, quietly, before
+        ({"extra": "\n[success]\nfinal_error_m = 0.1\n"}, [],
+         ["success.final_error_m: not a metric of a run", "final_position_error_m"]),
     ],
-    ids=["duration-0", "escaping-name", "huge-dry-run", "recording-too-large"],
+    ids=["duration-0", "escaping-name", "huge-dry-run", "recording-too-large", "unknown-metric"],
 )
 def test_a_bad_spec_is_refused_before_anything_is_written(tmp_path, capsys, spec_kw, args, words):
     out = tmp_path / "out"
