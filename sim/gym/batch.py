@@ -40,7 +40,7 @@ from sim.gym.tasks import Task, default_estimates
 from sim.plants.uam import UamClosedLoop
 from sim.scenarios.build import build, initial_state
 from sim.scenarios.randomize import check_randomization, draw_episode
-from uam_pin.errors import ConfigError
+from uam_pin.errors import ConfigError, InputError
 from uam_pin.model import GRAVITY
 
 __all__ = ["GymBatch", "DEFAULT_REWARD", "INTEGRATORS", "held_mass_inertia"]
@@ -276,7 +276,14 @@ class GymBatch:
     # ---------------------------------------------------------------- stepping
     def set_actions(self, actions) -> None:
         """Normalized actions (N, n_act) -> the engine's input rows (clipped to [-1, 1])."""
-        np.copyto(self.A, np.asarray(actions, dtype=float).reshape(self.num_envs, self.n_act))
+        a = np.asarray(actions, dtype=float)
+        if a.size != self.num_envs * self.n_act:
+            raise InputError(
+                f"action: expected {self.n_act} numbers per env ({self.num_envs} env(s): shape "
+                f"{(self.num_envs, self.n_act) if self.num_envs > 1 else (self.n_act,)}, the "
+                f"action_space of action_mode {self.action_mode!r}), got shape {a.shape}"
+            )
+        np.copyto(self.A, a.reshape(self.num_envs, self.n_act))
         scale_actions(self.A, self.OFFSET, self.SCALE, self._veh, self.arm.ACT, self.system.active)
 
     def advance(self) -> None:

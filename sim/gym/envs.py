@@ -105,7 +105,7 @@ class UamEnv(gymnasium.Env):
 
     def step(self, action):
         b = self.batch
-        b.set_actions(np.asarray(action, dtype=float).reshape(1, -1))
+        b.set_actions(action)
         b.advance()
         b.observe()
         terminated = bool(b.diverged()[0])

@@ -17,7 +17,7 @@ from sim.core.interrupt import STOP
 from sim.gym import ENV_IDS, UamEnv, UamVectorEnv
 from sim.gym.kernels import O_ARM, O_E_P, O_E_PSI, O_P
 from sim.io.run_folder import load_run
-from uam_pin.errors import ConfigError
+from uam_pin.errors import ConfigError, InputError
 
 #: Random actions that topple some vehicles (tilt bound 12 deg) and a short time limit,
 #: so a rollout of 30 env-steps has terminations, truncations and autoresets.
@@ -258,3 +258,17 @@ def test_a_stop_request_left_by_an_earlier_run_does_not_freeze_an_env():
         STOP.clear()
     np.testing.assert_array_equal(after_stop, clean)
     assert not np.array_equal(clean[0, O_P], np.zeros(3))
+
+
+def test_an_action_of_the_wrong_size_names_the_space():
+    """Before: numpy's 'cannot reshape array of size 3 into shape (1,6)'."""
+    env = UamEnv("Hover")
+    env.reset(seed=0)
+    wrench = r"expected 6 numbers per env .*shape \(6,\).*'wrench'\), got shape \(3,\)"
+    with pytest.raises(InputError, match=wrench):
+        env.step(np.zeros(3))
+    vec = UamVectorEnv(3, "Hover", action_mode="rotor")
+    vec.reset(seed=0)
+    n = vec.single_action_space.shape[0]
+    with pytest.raises(InputError, match=rf"shape \(3, {n}\).*'rotor'\), got shape \(3, {n + 1}\)"):
+        vec.step(np.zeros((3, n + 1)))
