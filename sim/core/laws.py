@@ -377,7 +377,32 @@ def add_action_rows(add, ACT, OUT, active):
                 OUT[k, i] = OUT[k, i] + ACT[k, i] if add else ACT[k, i]
 
 
-class ActionLaw:
+class _OnBaseLaw:
+    """What an action law hands to its base law (none: no state, nothing to project):
+    the controllers, the initial state and the projections. Sets ``K`` and ``base``."""
+
+    K: int
+    base = None
+
+    @property
+    def controllers(self) -> list:
+        return self.base.controllers if self.base is not None else [None] * self.K
+
+    def x0(self) -> np.ndarray:
+        return self.base.x0() if self.base is not None else np.zeros((self.K, 0))
+
+    def x0_row(self, k: int) -> np.ndarray:
+        return self.base.x0_row(k) if self.base is not None else np.zeros(0)
+
+    def project(self, t, X, active) -> None:
+        if self.base is not None:
+            self.base.project(t, X, active)
+
+    def project_call(self, X, active):
+        return None if self.base is None else self.base.project_call(X, active)
+
+
+class ActionLaw(_OnBaseLaw):
     """Vehicle commands from an action array (module docstring).
 
     Args:
@@ -405,16 +430,6 @@ class ActionLaw:
         self.rotors = np.zeros((self.K, int(n_rot))) if mode == "rotor" else None
         self.needs_truth = bool(base is not None and base.needs_truth)
 
-    @property
-    def controllers(self) -> list:
-        return self.base.controllers if self.base is not None else [None] * self.K
-
-    def x0(self) -> np.ndarray:
-        return self.base.x0() if self.base is not None else np.zeros((self.K, 0))
-
-    def x0_row(self, k: int) -> np.ndarray:
-        return self.base.x0_row(k) if self.base is not None else np.zeros(0)
-
     def set_controller(self, k: int, controller) -> None:
         self.base.set_controller(k, controller)
 
@@ -425,13 +440,6 @@ class ActionLaw:
             return _actions, (self.ACT, CMD, active)
         fn, args = self.base.call(XC, Y, REF, TR, CMD, XCD, active)
         return _residual, (fn, args, self.ACT, CMD, active)
-
-    def project(self, t, XC, active) -> None:
-        if self.base is not None:
-            self.base.project(t, XC, active)
-
-    def project_call(self, XC, active):
-        return None if self.base is None else self.base.project_call(XC, active)
 
     def lyapunov_call(self, XC, Y, REF, TR, OUT, active) -> tuple:
         """(fn, args) with ``fn(t, *args)`` = :meth:`lyapunov` (the base law's own call)."""
@@ -449,7 +457,7 @@ class ActionLaw:
         return {} if self.base is None else self.base.estimates(k, xc_hist)
 
 
-class ActionArmLaw:
+class ActionArmLaw(_OnBaseLaw):
     """Arm joint torques from an action array: TARM = ACT (no base law) or the base
     arm law's torques + ACT (a residual on the joint PID).
 
@@ -460,26 +468,12 @@ class ActionArmLaw:
     def __init__(self, K: int, n_arm: int, base=None):
         self.K, self.n_arm, self.base = int(K), int(n_arm), base
         self.ACT = np.zeros((self.K, self.n_arm))
-        self.controllers = base.controllers if base is not None else [None] * self.K
-
-    def x0(self) -> np.ndarray:
-        return self.base.x0() if self.base is not None else np.zeros((self.K, 0))
-
-    def x0_row(self, k: int) -> np.ndarray:
-        return self.base.x0_row(k) if self.base is not None else np.zeros(0)
 
     def call(self, XA, Q, V, AREF, TARM, XAD, active) -> tuple:
         if self.base is None:
             return _actions, (self.ACT, TARM, active)
         fn, args = self.base.call(XA, Q, V, AREF, TARM, XAD, active)
         return _residual, (fn, args, self.ACT, TARM, active)
-
-    def project(self, t, XA, active) -> None:
-        if self.base is not None:
-            self.base.project(t, XA, active)
-
-    def project_call(self, XA, active):
-        return None if self.base is None else self.base.project_call(XA, active)
 
 
 def _nothing(t) -> None:
