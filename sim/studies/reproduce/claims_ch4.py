@@ -15,6 +15,7 @@ from sim.studies.reproduce.claims_common import (
     claim,
     fig8_bound,
     no_value,
+    on_run,
     pnp_holds,
     run_of,
     threshold,
@@ -43,10 +44,8 @@ _ERR_PNP = Ref("docs/errata/scenarios.md", "Errata",
                "made continuous) and our placement of the cube and the tables")  # fmt: skip
 
 
-def _fast(ctx, profile):
-    d = run_of(ctx, "ch4.fig8_fixed", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.fig8_fixed")
+def _fast(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     tp = ms.settle_time(t, ms.pos_error(a), 0.05)
     ty = ms.settle_time(t, ms.yaw_error(a), 0.05)
@@ -54,10 +53,8 @@ def _fast(ctx, profile):
                        f"rad from {ms.fmt3(ty)} s", quick=ctx.quick)  # fmt: skip
 
 
-def _df_xy(ctx, profile):
-    d = run_of(ctx, "ch4.fig8_fixed", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.fig8_fixed")
+def _df_xy(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     err = np.abs(a["est_d_f_hat"][:, :2] - a["truth_d_f"][:, :2])
     w1, w2 = ms.windows(t)
@@ -67,10 +64,8 @@ def _df_xy(ctx, profile):
                        f"{ms.fmt3(e2)} m/s^2", quick=ctx.quick)  # fmt: skip
 
 
-def _a_hat_settle(ctx, profile):
-    d = run_of(ctx, "ch4.fig8_fixed", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.fig8_fixed")
+def _a_hat_settle(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     _, w2 = ms.windows(t)
     i0 = int(np.argmax(w2))
@@ -88,10 +83,8 @@ def _a_hat_settle(ctx, profile):
 
 
 def _att(base: str):
-    def measure(ctx, profile):
-        d = run_of(ctx, base, profile)
-        if d is None or d.status != "completed":
-            return no_value(d)  # None: the run is missing
+    @on_run(base)
+    def measure(ctx, d):
         a, t = d.arrays, d.arrays["t"]
         e = ms.att_error(a)
         return Measurement(ms.wmax(e, t >= ms.SETTLE), note="max of |(phi, theta) - filtered "
@@ -100,10 +93,8 @@ def _att(base: str):
     return measure
 
 
-def _dtau_mean(ctx, profile):
-    d = run_of(ctx, "ch4.fig8_fixed", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.fig8_fixed")
+def _dtau_mean(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     _, w2 = ms.windows(t)
     diff = ms.wmean(a["est_d_tau_hat"] - a["truth_d_tau"], w2)
@@ -112,10 +103,8 @@ def _dtau_mean(ctx, profile):
 
 
 def _J_bounded(base: str):
-    def measure(ctx, profile):
-        d = run_of(ctx, base, profile)
-        if d is None or d.status != "completed":
-            return no_value(d)  # None: the run is missing
+    @on_run(base)
+    def measure(ctx, d):
         e = ms.J_error(d.arrays)
         ratio = float(np.max(e) / e[0]) if e[0] > 0 else math.inf
         return Measurement(ratio, (("finite", bool(np.all(np.isfinite(e)))),),
@@ -125,10 +114,8 @@ def _J_bounded(base: str):
     return measure
 
 
-def _df_bounded(ctx, profile):
-    d = run_of(ctx, "ch4.fig8_moving", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.fig8_moving")
+def _df_bounded(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     dfh = a["est_d_f_hat"]
     pc = a.get("est_projection_count", np.zeros(len(t)))
@@ -138,10 +125,8 @@ def _df_bounded(ctx, profile):
                        note=f"projection steps after 10 s: {grow:g}", quick=ctx.quick)
 
 
-def _dtau2(ctx, profile):
-    d = run_of(ctx, "ch4.fig8_moving", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.fig8_moving")
+def _dtau2(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     sd = a["truth_d_tau"][t >= ms.SETTLE].std(axis=0)
     return Measurement(float(sd[1] / max(sd[0], sd[2])),
@@ -149,10 +134,8 @@ def _dtau2(ctx, profile):
                        + ", ".join(ms.fmt3(x) for x in sd) + " N m", quick=ctx.quick)
 
 
-def _dtau_smooth(ctx, profile):
-    d = run_of(ctx, "ch4.fig8_moving", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.fig8_moving")
+def _dtau_smooth(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     sel = t >= ms.SETTLE
     est, tru = a["est_d_tau_hat"][sel], a["truth_d_tau"][sel]
@@ -182,10 +165,8 @@ def _fixed_vs_moving(ctx, profile):
 
 
 def _pnp_close(base: str):
-    def measure(ctx, profile):
-        d = run_of(ctx, base, profile)
-        if d is None or d.status != "completed":
-            return no_value(d)  # None: the run is missing
+    @on_run(base)
+    def measure(ctx, d):
         a, t = d.arrays, d.arrays["t"]
         e = ms.pos_error(a)
         sel = (t >= ms.SETTLE) & (t < 80.0)
@@ -196,10 +177,8 @@ def _pnp_close(base: str):
     return measure
 
 
-def _pnp_stable(ctx, profile):
-    d = run_of(ctx, "ch4.pnp", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.pnp")
+def _pnp_stable(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     e = ms.pos_error(a)
     before = ms.at(t, e, 79.9)
@@ -208,10 +187,8 @@ def _pnp_stable(ctx, profile):
                        f"end ({t[-1]:g} s) {ms.fmt3(e[-1])} m", quick=ctx.quick)
 
 
-def _cube(ctx, profile):
-    d = run_of(ctx, "ch4.pnp", profile)
-    if d is None or d.status != "completed":
-        return no_value(d)  # None: the run is missing
+@on_run("ch4.pnp")
+def _cube(ctx, d):
     a, t = d.arrays, d.arrays["t"]
     pw, att = a["payload_world"], a["payload_attached"].astype(bool)
     on = np.nonzero(att)[0]

@@ -15,6 +15,7 @@ from sim.studies.reproduce.claims_common import (
     claim,
     fig8_bound,
     no_value,
+    on_run,
     pnp_holds,
     run_of,
     threshold,
@@ -106,10 +107,8 @@ def _projection_cause(key: str, scen: str):
 def _est_bounded(base: str):
     """Claims 41, 43: estimates finite, and the projections never acted."""
 
-    def measure(ctx, profile):
-        d = run_of(ctx, base, profile)
-        if d is None or d.status != "completed":
-            return no_value(d)  # None: the run is missing
+    @on_run(base)
+    def measure(ctx, d):
         a = d.arrays
         est = [v for k, v in a.items() if k.startswith("est_") and not k.startswith("est_proj")]
         finite = all(bool(np.all(np.isfinite(v))) for v in est)

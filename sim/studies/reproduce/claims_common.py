@@ -9,6 +9,7 @@ them.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -18,8 +19,8 @@ from sim.studies.reproduce.experiments import horizons
 from sim.studies.reproduce.setups import TOL
 from sim.studies.reproduce.verdict import Claim, Measurement, Tolerance
 
-__all__ = ["Context", "THRESHOLDS", "threshold", "no_value", "rid", "run_of", "fig8_bound",
-           "HOLDS", "pnp_holds", "to_zero", "NOM_LABELS", "claim"]  # fmt: skip
+__all__ = ["Context", "THRESHOLDS", "threshold", "no_value", "rid", "run_of", "on_run",
+           "fig8_bound", "HOLDS", "pnp_holds", "to_zero", "NOM_LABELS", "claim"]  # fmt: skip
 
 
 @dataclass
@@ -90,6 +91,24 @@ def run_of(ctx: Context, base: str, profile: str) -> RunData | None:
     return ctx.get(rid(base, profile))
 
 
+def on_run(base: str):
+    """A claim's ``measure(ctx, profile)`` made of ``fn(ctx, d)``, which measures run
+    ``base`` of the profile once it completed; otherwise :func:`no_value` (None: the
+    run is missing; no value, with how it ended, for one that ended early)."""
+
+    def wrap(fn):
+        @functools.wraps(fn)
+        def measure(ctx, profile):
+            d = run_of(ctx, base, profile)
+            if d is None or d.status != "completed":
+                return no_value(d)
+            return fn(ctx, d)
+
+        return measure
+
+    return wrap
+
+
 def fig8_bound(base: str, window: str = "W2"):
     """Claims 17, 24, 40, 42: max |e| over W2 (or [10, T]) within a bound, not growing."""
 
@@ -116,10 +135,8 @@ HOLDS = (20.0, 27.0, 40.0, 60.0, 67.0, 80.0, 90.0)  # ends of the holds of Table
 
 
 def pnp_holds(base: str):
-    def measure(ctx, profile):
-        d = run_of(ctx, base, profile)
-        if d is None or d.status != "completed":
-            return no_value(d)  # None: the run is missing
+    @on_run(base)
+    def measure(ctx, d):
         a, t = d.arrays, d.arrays["t"]
         e = ms.pos_error(a)
         holds = [h for h in HOLDS if h <= t[-1] + 1e-9]
